@@ -1,0 +1,16 @@
+"""ctrl_plugin: CTRL ("Once Detected, Never Lost", ICCV 2023) for MMDetection3D 1.x.
+
+Importing the package applies the stack's compatibility fixes (:mod:`ctrl_plugin.compat`) and
+registers every module into mmdet3d's registries (scope ``mmdet3d``), so a config only needs
+``custom_imports = dict(imports=['ctrl_plugin'], allow_failed_imports=False)``.
+"""
+from . import compat
+
+compat.apply_all()
+
+from . import data, geometry, structures  # noqa: E402
+from .datasets import SequenceFrameDataset  # noqa: E402
+
+__version__ = '0.1.0'
+
+__all__ = ['compat', 'data', 'geometry', 'structures', 'SequenceFrameDataset', '__version__']

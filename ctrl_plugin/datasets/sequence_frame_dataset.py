@@ -1,0 +1,98 @@
+"""mmdet3d dataset over sequences stored in the project's format (every frame one sample).
+
+This is how a base detector (any mmdet3d LiDAR model) trains and predicts on our sequences —
+synthetic, PandaSet or converted Waymo — with the usual mmdet3d pipelines
+(``LoadPointsFromFile(coord_type='LIDAR', load_dim=C, use_dim=…)``, ``Pack3DDetInputs``…).
+Each data info is the frame info of :mod:`ctrl_plugin.data.sequence_format` with the point path
+made absolute, plus ``sequence_name`` and ``frame_idx`` so predictions can be grouped back into
+sequences (add them to ``Pack3DDetInputs.meta_keys`` to see them in ``Det3DDataSample``).
+"""
+import os
+from typing import List, Optional, Sequence as Seq
+
+import numpy as np
+from mmdet3d.datasets import Det3DDataset
+from mmdet3d.registry import DATASETS
+from mmdet3d.structures import LiDARInstance3DBoxes
+
+from ..data.sequence_format import list_sequences, read_sequence
+from ..structures import DEFAULT_CLASSES
+
+
+@DATASETS.register_module()
+class SequenceFrameDataset(Det3DDataset):
+    """Frames of the sequences under ``data_root`` as mmdet3d 3D-detection samples.
+
+    Args:
+        data_root: directory of sequence directories (each with ``sequence.pkl``).
+        sequences: names to use (default: every sequence under ``data_root``, sorted).
+        pipeline: mmdet3d transforms.
+        metainfo: ``dict(classes=…)`` to select/reorder classes (default Car, Pedestrian,
+            Cyclist); labels of other classes become -1 and are dropped.
+        test_mode: no GT is required (unlabelled frames are fine).
+        filter_empty_gt: in training, skip frames without GT of the selected classes.
+        **kwargs: passed to :class:`mmdet3d.datasets.Det3DDataset` (``modality``,
+            ``box_type_3d``, ``load_eval_anns``, ``backend_args``…).
+
+    Boxes: ``gt_bboxes_3d`` are :class:`LiDARInstance3DBoxes` (bottom-z, ego frame).
+    """
+
+    METAINFO = dict(classes=DEFAULT_CLASSES)
+
+    def __init__(self, *, data_root: str, sequences: Optional[Seq[str]] = None,
+                 pipeline: Optional[list] = None, metainfo: Optional[dict] = None,
+                 test_mode: bool = False, filter_empty_gt: bool = True, **kwargs) -> None:
+        self.sequence_names = list(sequences) if sequences is not None else None
+        kwargs.setdefault('data_prefix', dict(pts=''))
+        kwargs.setdefault('modality', dict(use_lidar=True, use_camera=False))
+        super().__init__(data_root=data_root, ann_file='', metainfo=metainfo,
+                         pipeline=pipeline or [], test_mode=test_mode,
+                         filter_empty_gt=filter_empty_gt, **kwargs)
+
+    def load_data_list(self) -> List[dict]:
+        """Read every selected sequence's frame infos (absolute point paths)."""
+        names = self.sequence_names
+        if names is None:
+            names = list_sequences(self.data_root)
+        data_list = []
+        for name in names:
+            seq = read_sequence(os.path.join(self.data_root, name))
+            file_classes = seq.classes
+            for i, frame in enumerate(seq.frames):
+                info = dict(sample_idx=len(data_list), source_sample_idx=frame.sample_idx,
+                            sequence_name=seq.name, frame_idx=frame.frame_idx,
+                            timestamp=frame.timestamp, ego2global=frame.ego2world,
+                            lidar_points=dict(lidar_path=os.path.abspath(seq.point_path(i)),
+                                              num_pts_feats=frame.num_pts_feats))
+                if frame.gt is not None:
+                    instances = frame.gt.to_info()
+                    for inst in instances:  # file class index → this dataset's METAINFO index
+                        name_ = file_classes[inst['bbox_label_3d']]
+                        inst['bbox_label_3d'] = (DEFAULT_CLASSES.index(name_)
+                                                 if name_ in DEFAULT_CLASSES else -1)
+                    info['instances'] = instances
+                elif not self.test_mode:
+                    info['instances'] = []
+                data_list.append(self.parse_data_info(info))
+        return data_list
+
+    def parse_ann_info(self, info: dict) -> dict:
+        """GT of one frame: ``gt_bboxes_3d`` (LiDARInstance3DBoxes), ``gt_labels_3d`` (int64).
+
+        Boxes of classes outside ``metainfo['classes']`` are removed; a frame without boxes
+        gives empty arrays.
+        """
+        ann = super().parse_ann_info(info) if info.get('instances') else None
+        if ann is None:
+            ann = dict(gt_bboxes_3d=np.zeros((0, 7), dtype=np.float32),
+                       gt_labels_3d=np.zeros(0, dtype=np.int64))
+        keep = ann['gt_labels_3d'] >= 0
+        for key in ('gt_bboxes_3d', 'gt_labels_3d', 'track_id', 'num_lidar_pts',
+                    'difficulty'):
+            if key in ann:
+                ann[key] = ann[key][keep]
+        ann['gt_bboxes_3d'] = LiDARInstance3DBoxes(
+            np.asarray(ann['gt_bboxes_3d'], dtype=np.float32).reshape(-1, 7), box_dim=7,
+            origin=(0.5, 0.5, 0.0))
+        ann['gt_labels_3d'] = np.asarray(ann['gt_labels_3d'], dtype=np.int64)
+        return ann

@@ -1,0 +1,90 @@
+"""BEV and 3D IoU of LiDAR boxes, pairwise and aligned, numpy or torch, CPU or CUDA.
+
+Boxes are ``(N, 7)`` ``(x, y, z_bottom, l, w, h, yaw)`` in one common frame. The rotated BEV
+intersection comes from mmcv's ``box_iou_rotated`` (CPU and CUDA kernels) in ``iof`` mode
+(intersection / area of the first box); the vertical overlap and the 3D union are plain torch.
+IoU is symmetric and invariant to reflections, so the clockwise flag of the kernel does not
+matter. Computation is float32; outputs are float32 in the input's array kind and device.
+"""
+from typing import NamedTuple
+
+import torch
+from mmcv.ops import box_iou_rotated
+
+from ._array import Array, check_boxes, like, to_tensor
+
+_MIN_SIZE = 1e-4  # metres; guards the kernel against zero-area boxes
+
+
+class IoUParts(NamedTuple):
+    """Intersection pieces of two box sets (all float32 tensors).
+
+    Attributes:
+        inter_bev: BEV intersection area, square metres, ``(N, M)`` or ``(N,)`` if aligned.
+        inter_3d: intersection volume, cubic metres, same shape.
+        area_a, area_b: BEV areas of the two sets, broadcastable to ``inter_bev``.
+        vol_a, vol_b: volumes of the two sets, broadcastable to ``inter_3d``.
+    """
+
+    inter_bev: torch.Tensor
+    inter_3d: torch.Tensor
+    area_a: torch.Tensor
+    area_b: torch.Tensor
+    vol_a: torch.Tensor
+    vol_b: torch.Tensor
+
+
+def _bev(boxes: torch.Tensor) -> torch.Tensor:
+    bev = boxes[:, [0, 1, 3, 4, 6]].clone()
+    bev[:, 2:4] = bev[:, 2:4].clamp(min=_MIN_SIZE)
+    return bev
+
+
+def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts:
+    """Intersection areas/volumes of ``boxes_a (N, 7)`` and ``boxes_b (M, 7)``.
+
+    With ``aligned=True``, ``N == M`` and row ``i`` is compared with row ``i`` only.
+    Numpy input is computed on CPU; tensors on their own device.
+    """
+    check_boxes(boxes_a, 'boxes_a')
+    check_boxes(boxes_b, 'boxes_b')
+    a = to_tensor(boxes_a).reshape(-1, boxes_a.shape[-1])[:, :7]
+    b = to_tensor(boxes_b).reshape(-1, boxes_b.shape[-1])[:, :7]
+    b = b.to(a.device)
+    if aligned and a.shape[0] != b.shape[0]:
+        raise ValueError(f'aligned IoU needs equal counts, got {a.shape[0]} and {b.shape[0]}')
+    area_a = a[:, 3].clamp(min=_MIN_SIZE) * a[:, 4].clamp(min=_MIN_SIZE)
+    area_b = b[:, 3].clamp(min=_MIN_SIZE) * b[:, 4].clamp(min=_MIN_SIZE)
+    bottom_a, top_a = a[:, 2], a[:, 2] + a[:, 5]
+    bottom_b, top_b = b[:, 2], b[:, 2] + b[:, 5]
+    if a.shape[0] == 0 or b.shape[0] == 0:
+        shape = (a.shape[0],) if aligned else (a.shape[0], b.shape[0])
+        zeros = a.new_zeros(shape)
+        return IoUParts(zeros, zeros.clone(), area_a, area_b, area_a * a[:, 5], area_b * b[:, 5])
+    iof = box_iou_rotated(_bev(a), _bev(b), mode='iof', aligned=aligned)
+    if aligned:
+        inter_bev = iof * area_a
+        overlap_h = (torch.minimum(top_a, top_b) - torch.maximum(bottom_a, bottom_b))
+        vol_a, vol_b = area_a * a[:, 5], area_b * b[:, 5]
+    else:
+        inter_bev = iof * area_a[:, None]
+        overlap_h = (torch.minimum(top_a[:, None], top_b[None])
+                     - torch.maximum(bottom_a[:, None], bottom_b[None]))
+        vol_a, vol_b = (area_a * a[:, 5])[:, None], (area_b * b[:, 5])[None]
+        area_a, area_b = area_a[:, None], area_b[None]
+    inter_3d = inter_bev * overlap_h.clamp(min=0.0)
+    return IoUParts(inter_bev, inter_3d, area_a, area_b, vol_a, vol_b)
+
+
+def bev_iou(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> Array:
+    """BEV IoU: ``(N, M)`` pairwise, or ``(N,)`` with ``aligned=True``, values in [0, 1]."""
+    parts = iou_parts(boxes_a, boxes_b, aligned)
+    union = (parts.area_a + parts.area_b - parts.inter_bev).clamp(min=1e-8)
+    return like((parts.inter_bev / union).clamp(0.0, 1.0), boxes_a)
+
+
+def iou_3d(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> Array:
+    """3D IoU: ``(N, M)`` pairwise, or ``(N,)`` with ``aligned=True``, values in [0, 1]."""
+    parts = iou_parts(boxes_a, boxes_b, aligned)
+    union = (parts.vol_a + parts.vol_b - parts.inter_3d).clamp(min=1e-8)
+    return like((parts.inter_3d / union).clamp(0.0, 1.0), boxes_a)

@@ -1,0 +1,188 @@
+"""Tracks of one sequence (tracker output, refiner output).
+
+Shape shorthand: T = tracks in a set, F = frames of one track, K = all boxes of a set.
+
+A :class:`Track` holds one object over its frames, **world** frame boxes
+``(x, y, z_bottom, l, w, h, yaw)``; ``source`` says where each box came from
+(:class:`TrackSource`). A :class:`TrackSet` is all tracks of one sequence; flattened per frame it
+is a MOT result. On disk a TrackSet is one ``.npz`` per sequence (ragged tracks packed with
+offsets), written atomically.
+"""
+import enum
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Dict, Iterator, List, NamedTuple, Optional, Union
+
+import numpy as np
+
+from ..utils.io import atomic_write
+from ._checks import (as_array, check_boxes, check_finite, check_length,
+                      check_strictly_increasing)
+
+
+class TrackSource(enum.IntEnum):
+    """Origin of a track box."""
+
+    OBSERVED = 0           #: matched to a detection
+    FILLED = 1             #: motion-model prediction inside a gap between observations
+    EXTENDED_FORWARD = 2   #: prediction after the last observation
+    EXTENDED_BACKWARD = 3  #: backward prediction before the first observation
+
+
+@dataclass
+class Track:
+    """One tracked object.
+
+    Attributes:
+        track_id: identity, unique within its :class:`TrackSet` (ints are stored as str).
+        label: class index (into the sequence's classes).
+        frame_idx: ``(F,)`` int64, strictly increasing frame positions in the sequence.
+        boxes_world: ``(F, 7)`` float64 world-frame LiDAR boxes, finite, positive sizes.
+        scores: ``(F,)`` float64 confidence per box, finite.
+        source: ``(F,)`` int8 :class:`TrackSource` values.
+    """
+
+    track_id: str
+    label: int
+    frame_idx: np.ndarray
+    boxes_world: np.ndarray
+    scores: np.ndarray
+    source: Optional[np.ndarray] = None
+
+    def __post_init__(self) -> None:
+        self.track_id = str(self.track_id)
+        where = f'track {self.track_id!r}'
+        self.label = int(self.label)
+        self.frame_idx = as_array(self.frame_idx, np.int64, f'{where}: frame_idx', 1)
+        check_strictly_increasing(self.frame_idx, f'{where}: frame_idx')
+        if self.frame_idx.size and self.frame_idx[0] < 0:
+            raise ValueError(f'{where}: frame_idx: negative frame index')
+        n = self.frame_idx.shape[0]
+        self.boxes_world = check_length(check_boxes(self.boxes_world, f'{where}: boxes_world'),
+                                        n, f'{where}: boxes_world')
+        self.scores = check_finite(check_length(
+            as_array(self.scores, np.float64, f'{where}: scores', 1), n, f'{where}: scores'),
+            f'{where}: scores')
+        if self.source is None:
+            self.source = np.zeros(n, dtype=np.int8)
+        self.source = check_length(as_array(self.source, np.int8, f'{where}: source', 1), n,
+                                   f'{where}: source')
+        valid = {int(s) for s in TrackSource}
+        if not set(np.unique(self.source).tolist()) <= valid:
+            raise ValueError(f'{where}: source: values must be in {sorted(valid)}')
+
+    def __len__(self) -> int:
+        return int(self.frame_idx.shape[0])
+
+
+class FrameTracks(NamedTuple):
+    """Boxes of all tracks in one frame (a MOT result row block); M = boxes in the frame."""
+
+    track_ids: np.ndarray    #: ``(M,)`` str
+    labels: np.ndarray       #: ``(M,)`` int64
+    boxes_world: np.ndarray  #: ``(M, 7)`` float64, world frame
+    scores: np.ndarray       #: ``(M,)`` float64
+    source: np.ndarray       #: ``(M,)`` int8
+
+
+@dataclass
+class TrackSet:
+    """All tracks of one sequence.
+
+    Attributes:
+        sequence_name: the :class:`~ctrl_plugin.structures.Sequence` the tracks belong to.
+        tracks: list of :class:`Track` with unique ``track_id``.
+        num_frames: frames in the sequence (frame indices must be below it), or None.
+        metainfo: provenance (e.g. tracker settings, classes); saved as JSON (tuples → lists).
+    """
+
+    sequence_name: str
+    tracks: List[Track] = field(default_factory=list)
+    num_frames: Optional[int] = None
+    metainfo: Dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        ids = [t.track_id for t in self.tracks]
+        if len(set(ids)) != len(ids):
+            dup = next(i for i in ids if ids.count(i) > 1)
+            raise ValueError(f'trackset {self.sequence_name!r}: duplicate track_id {dup!r}')
+        if self.num_frames is not None:
+            for t in self.tracks:
+                if len(t) and t.frame_idx[-1] >= self.num_frames:
+                    raise ValueError(f'trackset {self.sequence_name!r}: track {t.track_id!r} '
+                                     f'frame_idx {int(t.frame_idx[-1])} >= num_frames '
+                                     f'{self.num_frames}')
+
+    def __len__(self) -> int:
+        return len(self.tracks)
+
+    def __iter__(self) -> Iterator[Track]:
+        return iter(self.tracks)
+
+    def by_frame(self) -> Dict[int, FrameTracks]:
+        """Flatten to a MOT result: ``{frame_idx: FrameTracks}`` (frames without boxes absent)."""
+        if not self.tracks:
+            return {}
+        frames = np.concatenate([t.frame_idx for t in self.tracks])
+        ids = np.concatenate([np.full(len(t), t.track_id, dtype=object) for t in self.tracks])
+        labels = np.concatenate([np.full(len(t), t.label, np.int64) for t in self.tracks])
+        boxes = np.concatenate([t.boxes_world for t in self.tracks])
+        scores = np.concatenate([t.scores for t in self.tracks])
+        source = np.concatenate([t.source for t in self.tracks])
+        order = np.argsort(frames, kind='stable')
+        out = {}
+        uniq, starts = np.unique(frames[order], return_index=True)
+        ends = list(starts[1:]) + [len(order)]
+        for f, s, e in zip(uniq, starts, ends):
+            sel = order[s:e]
+            out[int(f)] = FrameTracks(ids[sel].astype(str), labels[sel], boxes[sel],
+                                      scores[sel], source[sel])
+        return out
+
+    def save(self, path: Union[str, os.PathLike]) -> None:
+        """Write one ``.npz`` (atomically: a reader never sees a half-written file)."""
+        lengths = np.array([len(t) for t in self.tracks], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+
+        def cat(name, width=None):
+            parts = [getattr(t, name) for t in self.tracks]
+            if parts:
+                return np.concatenate(parts)
+            return np.zeros((0, width) if width else (0,))
+
+        arrays = dict(
+            sequence_name=np.array(self.sequence_name),
+            num_frames=np.array(-1 if self.num_frames is None else self.num_frames),
+            track_ids=np.array([t.track_id for t in self.tracks], dtype=str),
+            labels=np.array([t.label for t in self.tracks], dtype=np.int64),
+            offsets=offsets, frame_idx=cat('frame_idx').astype(np.int64),
+            boxes_world=cat('boxes_world', 7), scores=cat('scores'),
+            source=cat('source').astype(np.int8),
+            metainfo=np.array(json.dumps(self.metainfo, default=str)))
+        with atomic_write(path, 'wb') as fh:
+            np.savez(fh, **arrays)
+
+    @classmethod
+    def load(cls, path: Union[str, os.PathLike]) -> 'TrackSet':
+        """Read a file written by :meth:`save` (FileNotFoundError/ValueError name the file)."""
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f'trackset file {path} does not exist')
+        try:
+            data = np.load(path, allow_pickle=False)
+            offsets = data['offsets']
+            tracks = []
+            for i, tid in enumerate(data['track_ids']):
+                s, e = int(offsets[i]), int(offsets[i + 1])
+                tracks.append(Track(str(tid), int(data['labels'][i]), data['frame_idx'][s:e],
+                                    data['boxes_world'][s:e], data['scores'][s:e],
+                                    data['source'][s:e]))
+            num_frames = int(data['num_frames'])
+            metainfo = json.loads(str(data['metainfo']))
+            return cls(str(data['sequence_name']), tracks,
+                       None if num_frames < 0 else num_frames, metainfo)
+        except KeyError as err:
+            raise ValueError(f'trackset file {path}: missing field {err}') from None
+        except ValueError as err:
+            raise ValueError(f'trackset file {path}: {err}') from None

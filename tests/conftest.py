@@ -1,0 +1,64 @@
+"""Shared fixtures: repository paths, the shared PandaSet sequence, tiny sequences."""
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ctrl_plugin  # noqa: F401  (registers modules, applies compat fixes)
+from ctrl_plugin.data import FrameData, write_sequence
+from ctrl_plugin.geometry import yaw_pose
+from ctrl_plugin.structures import GTInstances
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get('CTRL_SHARED', REPO.parent / 'shared'))
+PANDASET_DIR = SHARED / 'data' / 'pandaset_002'
+
+requires_pandaset = pytest.mark.skipif(
+    not (PANDASET_DIR / 'poses.npz').is_file(),
+    reason=f'PandaSet sequence not found at {PANDASET_DIR} (set CTRL_SHARED to the shared/ dir)')
+
+
+def make_frames(num_frames: int = 5, seed: int = 0, columns: int = 5):
+    """A tiny synthetic sequence: one car driving at 10 m/s past a moving ego, 10 Hz.
+
+    Points: 200 random ground points + 50 points sampled inside the car box (ego frame).
+    """
+    rng = np.random.default_rng(seed)
+    frames = []
+    for i in range(num_frames):
+        ego2world = yaw_pose(2.0 * i, 0.5 * i, 0.0, 0.05 * i)
+        car_world = np.array([[10.0 + 1.0 * i, 3.0, 0.0, 4.5, 1.9, 1.6, 0.1]])
+        from ctrl_plugin.geometry import world_to_ego_boxes
+        car = world_to_ego_boxes(car_world, ego2world)
+        ground = np.c_[rng.uniform(-40, 40, (200, 2)), np.full(200, -0.1)]
+        local = rng.uniform(-0.45, 0.45, (50, 3)) * car[0, 3:6]
+        c, s = np.cos(car[0, 6]), np.sin(car[0, 6])
+        inside = np.c_[car[0, 0] + local[:, 0] * c - local[:, 1] * s,
+                       car[0, 1] + local[:, 0] * s + local[:, 1] * c,
+                       car[0, 2] + car[0, 5] / 2 + local[:, 2]]
+        xyz = np.vstack([ground, inside])
+        extra = rng.uniform(0, 1, (xyz.shape[0], columns - 3))
+        pts = np.c_[xyz, extra].astype(np.float32)
+        gt = GTInstances(car, [0], ['car_a'], [50])
+        frames.append(FrameData(0.1 * i, ego2world, pts, gt, 1000 + i))
+    return frames
+
+
+@pytest.fixture
+def tiny_sequence(tmp_path):
+    """A 5-frame sequence written in the project's format; returns (root, Sequence)."""
+    seq = write_sequence(tmp_path / 'seqs', 'tiny', make_frames(),
+                         dict(source='test', point_columns=['x', 'y', 'z', 'intensity', 't']))
+    return tmp_path / 'seqs', seq
+
+
+@pytest.fixture(scope='session')
+def pandaset_sequence(tmp_path_factory):
+    """PandaSet seq 002 converted once per test session into our format."""
+    if not (PANDASET_DIR / 'poses.npz').is_file():
+        pytest.skip(f'PandaSet sequence not found at {PANDASET_DIR}')
+    from ctrl_plugin.data import PandaSetReader
+    reader = PandaSetReader(PANDASET_DIR)
+    root = tmp_path_factory.mktemp('pandaset')
+    return write_sequence(root, reader.name, reader, reader.metainfo)

@@ -1,0 +1,39 @@
+"""PandaSet seq 002 (shared/data, CC BY 4.0 + PandaSet terms); skipped when absent."""
+import numpy as np
+
+from ctrl_plugin.data.statistics import sequence_statistics
+from ctrl_plugin.geometry import count_points_in_boxes
+from tests.conftest import requires_pandaset
+
+
+@requires_pandaset
+def test_reads_76_ego_frames_with_points_in_gt(pandaset_sequence):
+    seq = pandaset_sequence
+    assert len(seq) == 76
+    assert [f.sample_idx for f in seq.frames][55:57] == [55, 59]  # frames 56-58 have no points
+    assert np.all(np.diff(seq.timestamps) > 0.05)
+    nums = np.concatenate([f.gt.num_lidar_pts for f in seq.frames])
+    labels = np.concatenate([f.gt.labels for f in seq.frames])
+    assert set(np.unique(labels)) == {0, 1, 2}
+    assert np.median(nums) >= 10
+    for c in range(3):
+        assert np.median(nums[labels == c]) >= 10, seq.classes[c]
+
+
+@requires_pandaset
+def test_points_are_in_ego_frame_and_counts_match(pandaset_sequence):
+    seq = pandaset_sequence
+    pts = seq.load_points(10)
+    assert pts.shape[1] == 5 and pts.dtype == np.float32
+    # ego frame: the sensor is at the origin, so the cloud is centred near (0, 0)
+    assert np.abs(np.median(pts[:, :2], axis=0)).max() < 15.0
+    gt = seq.frames[10].gt
+    np.testing.assert_array_equal(count_points_in_boxes(pts, gt.bboxes_3d), gt.num_lidar_pts)
+
+
+@requires_pandaset
+def test_statistics(pandaset_sequence):
+    stats = sequence_statistics(pandaset_sequence)
+    assert stats.frames == 76 and 7.0 < stats.duration_s < 8.5
+    assert stats.per_class['Car'].tracks > 10
+    assert stats.mean_points_per_frame > 50_000

@@ -1,0 +1,57 @@
+"""Every config under configs/ loads, keeps ≤ 1 level of _base_, and builds what it declares."""
+import ast
+from pathlib import Path
+
+import pytest
+from mmengine.config import Config
+from mmengine.registry import init_default_scope
+
+from mmdet3d.registry import DATASETS, METRICS, MODELS
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / 'configs'
+CONFIGS = sorted(CONFIG_DIR.rglob('*.py'))
+
+
+def _bases(path: Path):
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, 'id', '') == '_base_'
+                                                for t in node.targets):
+            value = ast.literal_eval(node.value)
+            return [value] if isinstance(value, str) else list(value)
+    return []
+
+
+def test_configs_exist():
+    assert CONFIGS, 'no configs found'
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=lambda p: str(p.relative_to(CONFIG_DIR)))
+def test_config_builds(path, tiny_sequence):
+    for base in _bases(path):
+        assert not _bases((path.parent / base).resolve()), f'{path}: more than one _base_ level'
+    cfg = Config.fromfile(str(path))
+    assert 'ctrl_plugin' in cfg.custom_imports['imports']
+    init_default_scope(cfg.get('default_scope', 'mmdet3d'))
+    root, _ = tiny_sequence
+    built = 0
+    for split in ('train', 'val', 'test'):
+        loader = cfg.get(f'{split}_dataloader')
+        if loader is None:
+            continue
+        ds_cfg = loader['dataset'].copy()
+        ds_cfg['data_root'] = str(root)
+        dataset = DATASETS.build(ds_cfg)
+        assert len(dataset) == 5
+        sample = dataset[0]
+        assert sample['inputs']['points'].shape[1] == cfg.use_dim
+        meta = sample['data_samples'].metainfo
+        assert meta['sequence_name'] == 'tiny' and 'frame_idx' in meta
+        built += 1
+    if 'model' in cfg:
+        MODELS.build(cfg.model)
+        built += 1
+    for key in ('val_evaluator', 'test_evaluator'):
+        if key in cfg:
+            METRICS.build(cfg[key])
+    assert built, f'{path} declares nothing to build'

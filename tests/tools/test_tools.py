@@ -1,0 +1,52 @@
+"""The command-line tools, run in-process on small inputs."""
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+from ctrl_plugin.data import read_sequence
+from tests.data.test_waymo_infos import write_waymo
+
+TOOLS = Path(__file__).resolve().parents[2] / 'tools'
+
+
+def load_tool(name):
+    spec = importlib.util.spec_from_file_location(name, TOOLS / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_convert_waymo_copy_skip_and_overwrite(tmp_path, capsys):
+    info, velodyne = write_waymo(tmp_path)
+    tool = load_tool('convert_sequences')
+    out = tmp_path / 'out'
+    args = ['waymo', str(info), '--points-dir', str(velodyne), '--out', str(out)]
+    assert tool.main(args) == 0
+    seq = read_sequence(out / 'ctx_a')
+    assert len(seq) == 3 and str(out) in seq.point_path(0)  # copied into the output
+    np.testing.assert_allclose(seq.load_points(1).shape, (64, 6))
+    assert tool.main(args) == 0
+    assert 'wrote 0 sequence(s)' in capsys.readouterr().out  # resumable: skips existing
+    assert tool.main(args + ['--overwrite', '--no-copy-points']) == 0
+    assert str(velodyne) in read_sequence(out / 'ctx_a').point_path(0)
+
+
+def test_inspect_writes_table_and_png(tiny_sequence, tmp_path, capsys):
+    root, _ = tiny_sequence
+    tool = load_tool('inspect_sequences')
+    assert tool.main([str(root), '--bev-dir', str(tmp_path / 'bev'), '--frames', '0', '4',
+                      '--json', str(tmp_path / 's.json')]) == 0
+    out = capsys.readouterr().out
+    assert 'tiny' in out and 'Car' in out
+    pngs = sorted(p.name for p in (tmp_path / 'bev').iterdir())
+    assert pngs == ['tiny_000.png', 'tiny_004.png']
+    assert (tmp_path / 'bev' / 'tiny_000.png').read_bytes()[:4] == b'\x89PNG'
+
+
+def test_dataset_summary_tool(tiny_sequence, capsys):
+    root, _ = tiny_sequence
+    tool = load_tool('browse_dataset_summary')
+    cfg = TOOLS.parent / 'configs' / 'smoke' / 'sequence_frames_smoke.py'
+    assert tool.main([str(cfg), '--data-root', str(root), '--splits', 'test']) == 0
+    assert 'test: 5 samples' in capsys.readouterr().out

@@ -6,12 +6,16 @@
    enabled" / "Found no NVIDIA driver"). The patched function returns stream 0 (the value
    spconv's CPU kernels ignore) when CUDA is unavailable and defers to the original otherwise.
    Modules that imported the function by name are patched too.
-2. **mmengine checkpoints on torch ≥ 2.6.** ``torch.load`` defaults to ``weights_only=True``,
-   which refuses the classes an mmengine 0.10 checkpoint pickles (``HistoryBuffer`` in the
-   message hub, numpy arrays, dtypes and scalars), so ``Runner.resume`` raises
-   ``UnpicklingError``. We register exactly those classes with
-   ``torch.serialization.add_safe_globals`` — no environment variable, and loading stays in
-   the safe mode for everything else.
+2. **mmengine checkpoints on torch ≥ 2.6.** ``torch.load`` defaults to ``weights_only=True``.
+   An mmengine 0.10 checkpoint pickles its message hub (``HistoryBuffer`` objects whose
+   statistics methods are stored through ``getattr``, numpy arrays and scalars), so
+   ``Runner.resume`` and ``load_from`` raise ``UnpicklingError``. Allow-listing ``getattr``
+   would quietly void the safe mode for every ``torch.load`` in the process, so instead we
+   re-register mmengine's *local-file* checkpoint loader to load with ``weights_only=False``:
+   the file a user passes to ``load_from`` / ``--resume`` is trusted exactly as it was with
+   torch < 2.6; every other ``torch.load`` keeps torch's safe default. The
+   ``HistoryBuffer``/numpy classes are also allow-listed, which is harmless and lets plain
+   ``weights_only=True`` loads of weight-only files written by mmengine tools succeed.
 
 Both are idempotent; :data:`APPLIED` records what was done.
 """
@@ -50,8 +54,11 @@ def patch_spconv_cpu_stream() -> bool:
 
 def _numpy_safe_globals() -> list:
     items = [np.ndarray, np.dtype]
-    core = getattr(np, '_core', None) or np.core
-    items += [core.multiarray._reconstruct, core.multiarray.scalar]
+    if int(np.__version__.split('.')[0]) >= 2:
+        from numpy._core import multiarray
+    else:
+        from numpy.core import multiarray
+    items += [multiarray._reconstruct, multiarray.scalar]
     dtypes = getattr(np, 'dtypes', None)
     if dtypes is not None:
         items += [getattr(dtypes, n) for n in dir(dtypes) if n.endswith('DType')]
@@ -59,12 +66,28 @@ def _numpy_safe_globals() -> list:
 
 
 def allow_mmengine_checkpoints() -> bool:
-    """Allow-list the classes mmengine checkpoints contain for ``torch.load`` safe mode."""
-    add = getattr(torch.serialization, 'add_safe_globals', None)
-    if add is None:  # torch < 2.4 loads everything anyway
-        return False
+    """Let mmengine load its own local checkpoints on torch ≥ 2.6 (see the module doc)."""
+    import os.path as osp
+
     from mmengine.logging import HistoryBuffer
-    add([HistoryBuffer] + _numpy_safe_globals())
+    from mmengine.runner.checkpoint import CheckpointLoader
+
+    add = getattr(torch.serialization, 'add_safe_globals', None)
+    if add is not None:
+        add([HistoryBuffer] + _numpy_safe_globals())
+    current = CheckpointLoader._schemes.get('')
+    if getattr(current, '_ctrl_plugin_patched', False):
+        return True
+
+    def load_from_local(filename, map_location):
+        """mmengine's local loader, with the pre-2.6 ``weights_only=False`` semantics."""
+        filename = osp.expanduser(filename)
+        if not osp.isfile(filename):
+            raise FileNotFoundError(f'{filename} can not be found.')
+        return torch.load(filename, map_location=map_location, weights_only=False)
+
+    load_from_local._ctrl_plugin_patched = True  # type: ignore[attr-defined]
+    CheckpointLoader.register_scheme(prefixes='', loader=load_from_local, force=True)
     return True
 
 

@@ -79,19 +79,29 @@ def test_runner_checkpoint_resume(tmp_path):
     weight = first.model.linear.weight.detach().clone()
     ckpt = tmp_path / 'epoch_1.pth'
     assert ckpt.is_file()
-    torch.load(ckpt, weights_only=True)  # the safe loader accepts mmengine's content now
     second = _runner(tmp_path, max_epochs=2, resume=True)
     second.train()
     assert second.train_loop.epoch == 2 and second.iter == 4
     assert (tmp_path / 'epoch_2.pth').is_file()
     # it resumed from epoch 1's weights (not from a fresh initialisation)
-    resumed = torch.load(ckpt, weights_only=True)['state_dict']['linear.weight']
+    resumed = torch.load(ckpt, weights_only=False)['state_dict']['linear.weight']
     assert torch.allclose(resumed, weight)
 
 
-def test_safe_load_needs_the_fix(tmp_path):
+def test_mmengine_load_needs_the_fix(tmp_path):
     first = _runner(tmp_path, max_epochs=1)
     first.train()
-    code = (f'import torch\ntorch.load({str(tmp_path / "epoch_1.pth")!r}, weights_only=True)')
+    code = ('from mmengine.runner.checkpoint import _load_checkpoint\n'
+            f'_load_checkpoint({str(tmp_path / "epoch_1.pth")!r}, map_location="cpu")')
     plain = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert plain.returncode != 0 and 'weights_only' in plain.stderr.replace('\n', ' ')
+    fixed = subprocess.run([sys.executable, '-c', 'import ctrl_plugin\n' + code],
+                           capture_output=True, text=True)
+    assert fixed.returncode == 0, fixed.stderr[-2000:]
+
+
+def test_plain_torch_load_stays_safe(tmp_path):
+    import os
+    torch.save({'fn': os.getcwd}, tmp_path / 'unsafe.pth')
+    with pytest.raises(Exception, match='weights_only|Unsupported global'):
+        torch.load(tmp_path / 'unsafe.pth', weights_only=True)

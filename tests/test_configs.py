@@ -3,10 +3,9 @@ import ast
 from pathlib import Path
 
 import pytest
+from mmdet3d.registry import DATASETS, METRICS, MODELS
 from mmengine.config import Config
 from mmengine.registry import init_default_scope
-
-from mmdet3d.registry import DATASETS, METRICS, MODELS
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'configs'
 CONFIGS = sorted(CONFIG_DIR.rglob('*.py'))

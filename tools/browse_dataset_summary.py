@@ -12,11 +12,10 @@ import argparse
 import sys
 
 import numpy as np
+from mmdet3d.registry import DATASETS
 from mmengine.config import Config, DictAction
 from mmengine.registry import init_default_scope
 from mmengine.utils import ProgressBar
-
-from mmdet3d.registry import DATASETS
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -61,7 +60,7 @@ def main(argv=None) -> int:
         dataset = DATASETS.build(ds_cfg)
         info = summarise(dataset)
         print(f'{split}: {info["samples"]} samples, {info["mean_points"]:.0f} points/sample '
-              f'after the pipeline, GT boxes {info["boxes"]}')
+              f'after the pipeline, GT boxes the pipeline loads {info["boxes"]}')
     return 0
 
 

@@ -17,8 +17,14 @@ import sys
 
 from mmengine.utils import ProgressBar
 
-from ctrl_plugin.data import (FrameData, PandaSetReader, list_sequences, read_waymo_infos,
-                              write_sequence, write_sequence_index)
+from ctrl_plugin.data import (
+    FrameData,
+    PandaSetReader,
+    list_sequences,
+    read_waymo_infos,
+    write_sequence,
+    write_sequence_index,
+)
 
 
 def parse_args(argv=None) -> argparse.Namespace:

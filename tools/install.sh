@@ -38,23 +38,29 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 PIP=("$VENV/bin/python" -m pip --disable-pip-version-check)
+# pip, without the machine-specific "Location ... is ignored" notes of local index mirrors;
+# keeps pip's exit status.
+pip_install() {
+  "${PIP[@]}" install "$@" 2>&1 | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
+  return "${PIPESTATUS[0]}"
+}
 
 say "build tools + torch 2.13.0 (CPU build from the local wheel where present)"
-"${PIP[@]}" install -q "setuptools==80.9.0" wheel ninja "numpy==1.26.4" "torch==2.13.0"
+pip_install -q "setuptools==80.9.0" wheel ninja "numpy==1.26.4" "torch==2.13.0"
 
 if ! "$VENV/bin/python" -c "import mmcv, mmcv.ops; assert mmcv.__version__ == '2.1.0'" >/dev/null 2>&1; then
   say "mmcv 2.1.0 with compiled ops (first time ~6 min on 2 cores; then pip's wheel cache)"
   MMCV_WITH_OPS=1 FORCE_CUDA=${FORCE_CUDA:-0} MAX_JOBS=${MAX_JOBS:-2} \
     CFLAGS="-DNDEBUG -O3 -g0" CXXFLAGS="-DNDEBUG -O3 -g0" \
-    "${PIP[@]}" install -q --no-build-isolation "mmcv==2.1.0"
+    pip_install -q --no-build-isolation "mmcv==2.1.0"
 fi
 
 say "runtime requirements"
-"${PIP[@]}" install -q -r requirements/runtime.txt -r requirements/tests.txt
+pip_install -q -r requirements/runtime.txt -r requirements/tests.txt
 say "mmdet3d 1.4.0 (--no-deps, runtime deps above)"
-"${PIP[@]}" install -q --no-deps "mmdet3d==1.4.0"
+pip_install -q --no-deps "mmdet3d==1.4.0"
 say "ctrl_plugin (editable)"
-"${PIP[@]}" install -q --no-deps --no-build-isolation -e .
+pip_install -q --no-deps --no-build-isolation -e .
 
 "$VENV/bin/python" - <<'PY'
 import torch, mmcv, mmengine, mmdet, mmdet3d, spconv, open3d, filterpy

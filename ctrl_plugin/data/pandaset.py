@@ -13,7 +13,8 @@ Conversion into our convention:
   ``x, y, z, intensity (0-255), time_offset (s)``.
 * Boxes: ``dimensions.y`` = length, ``dimensions.x`` = width, heading = ``yaw + π/2``, centre z
   → bottom z, then world → ego (heading minus the pose's yaw). Rows with
-  ``cuboids.sensor_id == 1`` (the PandarGT copy) are dropped: the points are Pandar64's.
+  ``cuboids.sensor_id == 1`` (the PandarGT copy) are dropped: the points are Pandar64's
+  (in sequence 002 every Bicycle row is such a copy, so its Cyclists are motorcycles).
 * Labels (:data:`PANDASET_LABEL_MAP`): Car, Pickup Truck, Medium-sized Truck, Semi-truck, Bus,
   Emergency Vehicle, Other Vehicle - Uncommon / Construction Vehicle / Pedicab → ``Car``;
   Pedestrian, Pedestrian with Object → ``Pedestrian``; Bicycle, Motorcycle → ``Cyclist``;

@@ -8,12 +8,14 @@ made absolute, plus ``sequence_name`` and ``frame_idx`` so predictions can be gr
 sequences (add them to ``Pack3DDetInputs.meta_keys`` to see them in ``Det3DDataSample``).
 """
 import os
-from typing import List, Optional, Sequence as Seq
+from typing import List, Optional
+from typing import Sequence as Seq
 
 import numpy as np
 from mmdet3d.datasets import Det3DDataset
 from mmdet3d.registry import DATASETS
 from mmdet3d.structures import LiDARInstance3DBoxes
+from mmengine.registry import DefaultScope
 
 from ..data.sequence_format import list_sequences, read_sequence
 from ..structures import DEFAULT_CLASSES
@@ -45,9 +47,16 @@ class SequenceFrameDataset(Det3DDataset):
         self.sequence_names = list(sequences) if sequences is not None else None
         kwargs.setdefault('data_prefix', dict(pts=''))
         kwargs.setdefault('modality', dict(use_lidar=True, use_camera=False))
-        super().__init__(data_root=data_root, ann_file='', metainfo=metainfo,
-                         pipeline=pipeline or [], test_mode=test_mode,
-                         filter_empty_gt=filter_empty_gt, **kwargs)
+        if not os.path.isdir(data_root):
+            raise FileNotFoundError(f'SequenceFrameDataset: data_root {data_root} does not '
+                                    'exist (convert data with tools/convert_sequences.py)')
+        # Outside a Runner there may be no default scope; the pipeline's mmdet3d transforms
+        # then resolve in the mmdet3d scope instead of failing in mmengine's root registry.
+        scope = None if DefaultScope.get_current_instance() else 'mmdet3d'
+        with DefaultScope.overwrite_default_scope(scope):
+            super().__init__(data_root=data_root, ann_file='', metainfo=metainfo,
+                             pipeline=pipeline or [], test_mode=test_mode,
+                             filter_empty_gt=filter_empty_gt, **kwargs)
 
     def load_data_list(self) -> List[dict]:
         """Read every selected sequence's frame infos (absolute point paths)."""

@@ -5,14 +5,33 @@ docstring) and returns the same kind. Box layout everywhere: mmdet3d 1.x LiDAR
 ``(x, y, z_bottom, l, w, h, yaw)``; conversions to centre-z (Waymo) and PandaSet live in
 :mod:`.boxes`.
 """
-from .boxes import (bev_corners, bottom_to_center, box_volume, center_to_bottom,
-                    expand_boxes, lidar_to_pandaset, lidar_to_waymo, pandaset_to_lidar,
-                    waymo_to_lidar, wrap_yaw)
+from .boxes import (
+                    bev_corners,
+                    bottom_to_center,
+                    box_volume,
+                    center_to_bottom,
+                    expand_boxes,
+                    lidar_to_pandaset,
+                    lidar_to_waymo,
+                    pandaset_to_lidar,
+                    waymo_to_lidar,
+                    wrap_yaw,
+)
 from .iou import IoUParts, bev_iou, iou_3d, iou_parts
 from .points_in_boxes import count_points_in_boxes, points_in_boxes_index, points_in_boxes_mask
-from .transforms import (check_pose, ego_to_world_boxes, ego_to_world_points, invert_pose,
-                         pose_yaw, relative_pose, transform_boxes, transform_points,
-                         world_to_ego_boxes, world_to_ego_points, yaw_pose)
+from .transforms import (
+                    check_pose,
+                    ego_to_world_boxes,
+                    ego_to_world_points,
+                    invert_pose,
+                    pose_yaw,
+                    relative_pose,
+                    transform_boxes,
+                    transform_points,
+                    world_to_ego_boxes,
+                    world_to_ego_points,
+                    yaw_pose,
+)
 
 __all__ = [
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',

@@ -81,7 +81,7 @@ def pandaset_to_lidar(position: np.ndarray, dimensions: np.ndarray,
 
 
 def lidar_to_pandaset(boxes: np.ndarray) -> np.ndarray:
-    """LiDAR boxes ``(N, 7)`` → PandaSet columns ``(N, 7)``: ``(px, py, pz, dx=w, dy=l, dz=h, yaw)``.
+    """LiDAR boxes ``(N, 7)`` → PandaSet columns ``(px, py, pz, dx=w, dy=l, dz=h, yaw)``.
 
     The inverse of :func:`pandaset_to_lidar` (yaw wrapped to ``[-π, π)``).
     """

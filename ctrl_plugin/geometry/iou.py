@@ -55,23 +55,19 @@ def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts
         raise ValueError(f'aligned IoU needs equal counts, got {a.shape[0]} and {b.shape[0]}')
     area_a = a[:, 3].clamp(min=_MIN_SIZE) * a[:, 4].clamp(min=_MIN_SIZE)
     area_b = b[:, 3].clamp(min=_MIN_SIZE) * b[:, 4].clamp(min=_MIN_SIZE)
+    vol_a, vol_b = area_a * a[:, 5], area_b * b[:, 5]
     bottom_a, top_a = a[:, 2], a[:, 2] + a[:, 5]
     bottom_b, top_b = b[:, 2], b[:, 2] + b[:, 5]
+    if not aligned:  # broadcast (N, 1) against (1, M)
+        area_a, vol_a, bottom_a, top_a = (v[:, None] for v in (area_a, vol_a, bottom_a, top_a))
+        area_b, vol_b, bottom_b, top_b = (v[None] for v in (area_b, vol_b, bottom_b, top_b))
     if a.shape[0] == 0 or b.shape[0] == 0:
         shape = (a.shape[0],) if aligned else (a.shape[0], b.shape[0])
         zeros = a.new_zeros(shape)
-        return IoUParts(zeros, zeros.clone(), area_a, area_b, area_a * a[:, 5], area_b * b[:, 5])
+        return IoUParts(zeros, zeros.clone(), area_a, area_b, vol_a, vol_b)
     iof = box_iou_rotated(_bev(a), _bev(b), mode='iof', aligned=aligned)
-    if aligned:
-        inter_bev = iof * area_a
-        overlap_h = (torch.minimum(top_a, top_b) - torch.maximum(bottom_a, bottom_b))
-        vol_a, vol_b = area_a * a[:, 5], area_b * b[:, 5]
-    else:
-        inter_bev = iof * area_a[:, None]
-        overlap_h = (torch.minimum(top_a[:, None], top_b[None])
-                     - torch.maximum(bottom_a[:, None], bottom_b[None]))
-        vol_a, vol_b = (area_a * a[:, 5])[:, None], (area_b * b[:, 5])[None]
-        area_a, area_b = area_a[:, None], area_b[None]
+    inter_bev = iof * area_a
+    overlap_h = torch.minimum(top_a, top_b) - torch.maximum(bottom_a, bottom_b)
     inter_3d = inter_bev * overlap_h.clamp(min=0.0)
     return IoUParts(inter_bev, inter_3d, area_a, area_b, vol_a, vol_b)
 

@@ -17,8 +17,7 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Union
 import numpy as np
 
 from ..utils.io import atomic_write
-from ._checks import (as_array, check_boxes, check_finite, check_length,
-                      check_strictly_increasing)
+from ._checks import as_array, check_boxes, check_finite, check_length, check_strictly_increasing
 
 
 class TrackSource(enum.IntEnum):

@@ -5,7 +5,8 @@ the right, y up. Boxes are LiDAR ``(N, 7)``; the heading is drawn as a line from
 the front face.
 """
 import os
-from typing import Optional, Sequence as Seq
+from typing import Optional
+from typing import Sequence as Seq
 
 import numpy as np
 

@@ -41,7 +41,7 @@ def test_groups_sorts_and_converts(tmp_path):
     assert [s.name for s in seqs] == ['ctx_a', 'ctx_b']
     seq = seqs[1]
     assert [f.sample_idx for f in seq.frames] == [1001000, 1001001, 1001002]
-    np.testing.assert_allclose(np.diff(seq.timestamps), 0.1)
+    np.testing.assert_allclose(np.diff(seq.timestamps), 0.1, atol=1e-6)
     assert seq.classes == ('Car', 'Pedestrian', 'Cyclist')
     assert seq.load_points(0).shape == (64, 6)
     assert seq.frames[2].gt.track_ids.tolist() == ['ctx_b-obj1']

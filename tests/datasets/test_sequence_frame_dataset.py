@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from mmdet3d.registry import DATASETS
 from mmdet3d.structures import LiDARInstance3DBoxes
 

@@ -4,9 +4,17 @@ import numpy as np
 import pytest
 import torch
 
-from ctrl_plugin.geometry import (bev_corners, bottom_to_center, center_to_bottom,
-                                  expand_boxes, lidar_to_pandaset, lidar_to_waymo,
-                                  pandaset_to_lidar, waymo_to_lidar, wrap_yaw)
+from ctrl_plugin.geometry import (
+    bev_corners,
+    bottom_to_center,
+    center_to_bottom,
+    expand_boxes,
+    lidar_to_pandaset,
+    lidar_to_waymo,
+    pandaset_to_lidar,
+    waymo_to_lidar,
+    wrap_yaw,
+)
 
 
 def test_wrap_yaw_range_and_values():

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from ctrl_plugin.geometry import (count_points_in_boxes, points_in_boxes_index,
-                                  points_in_boxes_mask)
+from ctrl_plugin.geometry import count_points_in_boxes, points_in_boxes_index, points_in_boxes_mask
 
 
 def brute_force(points, boxes):

@@ -4,9 +4,18 @@ import numpy as np
 import pytest
 import torch
 
-from ctrl_plugin.geometry import (check_pose, ego_to_world_boxes, ego_to_world_points,
-                                  invert_pose, pose_yaw, relative_pose, transform_points,
-                                  world_to_ego_boxes, world_to_ego_points, yaw_pose)
+from ctrl_plugin.geometry import (
+    check_pose,
+    ego_to_world_boxes,
+    ego_to_world_points,
+    invert_pose,
+    pose_yaw,
+    relative_pose,
+    transform_points,
+    world_to_ego_boxes,
+    world_to_ego_points,
+    yaw_pose,
+)
 
 
 def test_points_round_trip_keeps_extra_columns():

@@ -1,6 +1,7 @@
 # Frames of ctrl_plugin sequences (synthetic, PandaSet, converted Waymo) as mmdet3d samples.
 # Geometry and point layout are declared once here; detector configs inherit this file.
 custom_imports = dict(imports=['ctrl_plugin'], allow_failed_imports=False)
+default_scope = 'mmdet3d'
 
 dataset_type = 'SequenceFrameDataset'
 data_root = 'data/sequences/'

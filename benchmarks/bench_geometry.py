@@ -4,11 +4,13 @@
 
 Cases and targets (seconds, median of the repeats, one CPU thread):
 
-* pairwise 3D IoU, 200 × 200 boxes (one tracker association step)          < 0.02
-* points-in-boxes count, 110k points × 150 boxes (one PandaSet-size frame)   < 0.5
+* pairwise 3D IoU, 200 × 200 boxes (one tracker association step)          < 0.005
+* points-in-boxes count, 110k points × 150 boxes (one PandaSet-size frame)   < 0.15
 * ego → world transform of 110k points                                       < 0.02
 
-Prints a table and exits 1 if a target is missed.
+The tracker issue needs a 200-frame sequence with 200 detections per frame tracked in < 1 s,
+and the track database ~150 crops per frame over 200 frames in < 10 s: these targets leave
+room for that. Prints a table and exits 1 if a target is missed.
 """
 import argparse
 import math
@@ -55,8 +57,8 @@ def main(argv=None) -> int:
                        dtype=torch.float32, device=dev)
     pose = yaw_pose(10.0, 5.0, 0.0, 0.3)
     cases = [
-        ('3D IoU 200x200', lambda: iou_3d(a, b), 0.02),
-        ('points-in-boxes 110k x 150', lambda: count_points_in_boxes(pts, boxes), 0.5),
+        ('3D IoU 200x200', lambda: iou_3d(a, b), 0.005),
+        ('points-in-boxes 110k x 150', lambda: count_points_in_boxes(pts, boxes), 0.15),
         ('transform 110k points', lambda: transform_points(pts, pose), 0.02),
     ]
     failed = 0

@@ -18,7 +18,13 @@ from .boxes import (
                     wrap_yaw,
 )
 from .iou import IoUParts, bev_iou, iou_3d, iou_parts
-from .points_in_boxes import count_points_in_boxes, points_in_boxes_index, points_in_boxes_mask
+from .points_in_boxes import (
+                    PointBoxPairs,
+                    count_points_in_boxes,
+                    point_box_pairs,
+                    points_in_boxes_index,
+                    points_in_boxes_mask,
+)
 from .transforms import (
                     check_pose,
                     ego_to_world_boxes,
@@ -36,7 +42,8 @@ from .transforms import (
 __all__ = [
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',
     'lidar_to_pandaset', 'lidar_to_waymo', 'pandaset_to_lidar', 'waymo_to_lidar', 'wrap_yaw',
-    'IoUParts', 'bev_iou', 'iou_3d', 'iou_parts', 'count_points_in_boxes',
+    'IoUParts', 'bev_iou', 'iou_3d', 'iou_parts', 'PointBoxPairs', 'point_box_pairs',
+    'count_points_in_boxes',
     'points_in_boxes_index', 'points_in_boxes_mask', 'check_pose', 'ego_to_world_boxes',
     'ego_to_world_points', 'invert_pose', 'pose_yaw', 'relative_pose', 'transform_boxes',
     'transform_points', 'world_to_ego_boxes', 'world_to_ego_points', 'yaw_pose',

@@ -2,7 +2,8 @@
 
 Boxes are ``(N, 7)`` ``(x, y, z_bottom, l, w, h, yaw)`` in one common frame. The rotated BEV
 intersection comes from mmcv's ``box_iou_rotated`` (CPU and CUDA kernels) in ``iof`` mode
-(intersection / area of the first box); the vertical overlap and the 3D union are plain torch.
+(intersection / area of the first box), evaluated only on pairs whose circumscribed circles
+overlap; the vertical overlap and the 3D union are plain torch.
 IoU is symmetric and invariant to reflections, so the clockwise flag of the kernel does not
 matter. Computation is float32; outputs are float32 in the input's array kind and device.
 """
@@ -40,6 +41,20 @@ def _bev(boxes: torch.Tensor) -> torch.Tensor:
     return bev
 
 
+def _pairwise_iof(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``(N, M)`` BEV intersection / area of ``a``, computed only for pairs whose
+    circumscribed circles overlap (all other pairs are exactly 0). In a driving scene almost
+    all pairs are far apart, so this is what makes a 200 × 200 IoU matrix cheap."""
+    radius_a = 0.5 * torch.hypot(a[:, 3], a[:, 4])
+    radius_b = 0.5 * torch.hypot(b[:, 3], b[:, 4])
+    dist = torch.cdist(a[:, :2], b[:, :2])
+    ia, ib = torch.nonzero(dist < radius_a[:, None] + radius_b[None], as_tuple=True)
+    out = a.new_zeros((a.shape[0], b.shape[0]))
+    if ia.numel():
+        out[ia, ib] = box_iou_rotated(_bev(a[ia]), _bev(b[ib]), mode='iof', aligned=True)
+    return out
+
+
 def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts:
     """Intersection areas/volumes of ``boxes_a (N, 7)`` and ``boxes_b (M, 7)``.
 
@@ -65,7 +80,10 @@ def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts
         shape = (a.shape[0],) if aligned else (a.shape[0], b.shape[0])
         zeros = a.new_zeros(shape)
         return IoUParts(zeros, zeros.clone(), area_a, area_b, vol_a, vol_b)
-    iof = box_iou_rotated(_bev(a), _bev(b), mode='iof', aligned=aligned)
+    if aligned:
+        iof = box_iou_rotated(_bev(a), _bev(b), mode='iof', aligned=True)
+    else:
+        iof = _pairwise_iof(a, b)
     inter_bev = iof * area_a
     overlap_h = torch.minimum(top_a, top_b) - torch.maximum(bottom_a, bottom_b)
     inter_3d = inter_bev * overlap_h.clamp(min=0.0)

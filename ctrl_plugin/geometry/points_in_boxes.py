@@ -3,17 +3,33 @@
 Points are ``(N, C≥3)`` (only ``x, y, z`` are used), boxes ``(M, 7)``
 ``(x, y, z_bottom, l, w, h, yaw)``, both in the same frame, metres. A point is inside when its
 coordinates in the box frame satisfy ``|x| < l/2``, ``|y| < w/2`` and
-``z_bottom ≤ z ≤ z_bottom + h`` (mmcv's kernel semantics). CPU tensors use mmcv's
-``points_in_boxes_cpu``; CUDA tensors use ``points_in_boxes_all``; the work is chunked over
-points so the dense ``(chunk, M)`` mask stays below ~16 M entries.
+``z_bottom ≤ z ≤ z_bottom + h`` — the semantics of mmcv's ``points_in_boxes_cpu`` /
+``points_in_boxes_all`` kernels, which the tests use as the reference.
+
+Algorithm (plain torch, so the same code runs on CPU and CUDA): sort the points by x once;
+for each box, ``searchsorted`` gives the slab of points whose x is within the box's
+circumscribed radius; the exact box-frame test runs on those candidate pairs only. A frame of
+110k points × 150 boxes costs a few tens of milliseconds instead of a dense N × M test.
+:func:`point_box_pairs` is the sparse core; the mask, index and count functions derive from it.
 """
+from typing import NamedTuple
+
 import numpy as np
 import torch
-from mmcv.ops import points_in_boxes_all, points_in_boxes_cpu
 
 from ._array import Array, check_boxes, like, to_tensor
 
-_MAX_MASK_ENTRIES = 1 << 24
+
+class PointBoxPairs(NamedTuple):
+    """All (point, box) containment pairs, sorted by box then point (int64 tensors, K pairs).
+
+    Attributes:
+        point_idx: ``(K,)`` index into the points.
+        box_idx: ``(K,)`` index into the boxes.
+    """
+
+    point_idx: torch.Tensor
+    box_idx: torch.Tensor
 
 
 def _check(points: Array, boxes: Array) -> None:
@@ -24,53 +40,71 @@ def _check(points: Array, boxes: Array) -> None:
         raise ValueError(f'boxes: expected shape (M, 7), got {tuple(boxes.shape)}')
 
 
-def _mask_tensor(points: torch.Tensor, boxes: torch.Tensor) -> torch.Tensor:
-    """``(N, M)`` bool mask from float32 tensors on one device."""
-    n, m = points.shape[0], boxes.shape[0]
-    if n == 0 or m == 0:
-        return torch.zeros((n, m), dtype=torch.bool, device=points.device)
-    xyz = points[:, :3].contiguous()
-    boxes = boxes[:, :7].contiguous()
-    chunk = max(1, _MAX_MASK_ENTRIES // m)
-    pieces = []
-    for start in range(0, n, chunk):
-        part = xyz[start:start + chunk]
-        if part.is_cuda:
-            mask = points_in_boxes_all(part[None], boxes[None])[0]
-        else:
-            mask = points_in_boxes_cpu(part[None], boxes[None])[0]
-        pieces.append(mask.bool())
-    return torch.cat(pieces, dim=0)
+def _pairs_tensor(xyz: torch.Tensor, boxes: torch.Tensor) -> PointBoxPairs:
+    """Containment pairs for float32 ``xyz (N, 3)`` and ``boxes (M, 7)`` on one device."""
+    device = xyz.device
+    empty = torch.zeros(0, dtype=torch.int64, device=device)
+    if xyz.shape[0] == 0 or boxes.shape[0] == 0:
+        return PointBoxPairs(empty, empty.clone())
+    order = torch.argsort(xyz[:, 0])
+    xs = xyz[order, 0].contiguous()
+    radius = 0.5 * torch.hypot(boxes[:, 3], boxes[:, 4])
+    lo = torch.searchsorted(xs, (boxes[:, 0] - radius).contiguous())
+    hi = torch.searchsorted(xs, (boxes[:, 0] + radius).contiguous(), right=True)
+    counts = (hi - lo).clamp(min=0)
+    total = int(counts.sum())
+    if total == 0:
+        return PointBoxPairs(empty, empty.clone())
+    box_idx = torch.repeat_interleave(torch.arange(boxes.shape[0], device=device), counts)
+    starts = torch.cumsum(counts, 0) - counts
+    pos = torch.arange(total, device=device) - starts[box_idx] + lo[box_idx]
+    point_idx = order[pos]
+    b = boxes[box_idx]
+    p = xyz[point_idx]
+    dx, dy = p[:, 0] - b[:, 0], p[:, 1] - b[:, 1]
+    cos, sin = torch.cos(b[:, 6]), torch.sin(b[:, 6])
+    local_x = dx * cos + dy * sin
+    local_y = -dx * sin + dy * cos
+    inside = ((local_x.abs() < b[:, 3] / 2) & (local_y.abs() < b[:, 4] / 2)
+              & ((p[:, 2] - (b[:, 2] + b[:, 5] / 2)).abs() <= b[:, 5] / 2))
+    point_idx, box_idx = point_idx[inside], box_idx[inside]
+    # sort by (box, point) so results do not depend on the x-sort order
+    key = box_idx * xyz.shape[0] + point_idx
+    sort = torch.argsort(key)
+    return PointBoxPairs(point_idx[sort], box_idx[sort])
+
+
+def point_box_pairs(points: Array, boxes: Array) -> PointBoxPairs:
+    """Every ``(point, box)`` pair with the point inside the box (see module doc)."""
+    _check(points, boxes)
+    xyz = to_tensor(points)[:, :3]
+    return _pairs_tensor(xyz, to_tensor(boxes).to(xyz.device)[:, :7])
 
 
 def points_in_boxes_mask(points: Array, boxes: Array) -> Array:
     """``(N, M)`` boolean: ``mask[i, j]`` is True when point ``i`` is inside box ``j``."""
-    _check(points, boxes)
+    pairs = point_box_pairs(points, boxes)
     pts = to_tensor(points)
-    mask = _mask_tensor(pts, to_tensor(boxes).to(pts.device))
+    mask = torch.zeros((points.shape[0], boxes.shape[0]), dtype=torch.bool, device=pts.device)
+    mask[pairs.point_idx, pairs.box_idx] = True
     return like(mask, points)
 
 
 def points_in_boxes_index(points: Array, boxes: Array) -> Array:
-    """``(N,)`` int64: index of the first box containing each point, ``-1`` for none."""
-    _check(points, boxes)
+    """``(N,)`` int64: index of the first (lowest-index) box containing each point, -1 if none."""
+    pairs = point_box_pairs(points, boxes)
     pts = to_tensor(points)
-    mask = _mask_tensor(pts, to_tensor(boxes).to(pts.device))
-    if mask.shape[1] == 0:
-        index = torch.full((mask.shape[0],), -1, dtype=torch.int64, device=mask.device)
-    else:
-        hit = mask.any(dim=1)
-        index = torch.where(hit, mask.to(torch.uint8).argmax(dim=1),
-                            torch.full_like(hit, -1, dtype=torch.int64))
+    big = boxes.shape[0]
+    index = torch.full((points.shape[0],), big, dtype=torch.int64, device=pts.device)
+    index.scatter_reduce_(0, pairs.point_idx, pairs.box_idx, reduce='amin')
+    index[index == big] = -1
     return like(index, points)
 
 
 def count_points_in_boxes(points: Array, boxes: Array) -> Array:
     """``(M,)`` int64: number of points inside each box (a point in two boxes counts twice)."""
-    _check(points, boxes)
-    pts = to_tensor(points)
-    mask = _mask_tensor(pts, to_tensor(boxes).to(pts.device))
-    counts = mask.sum(dim=0).to(torch.int64)
+    pairs = point_box_pairs(points, boxes)
+    counts = torch.bincount(pairs.box_idx, minlength=boxes.shape[0])
     if isinstance(points, np.ndarray):
         return counts.cpu().numpy()
     return counts

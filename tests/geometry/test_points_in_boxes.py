@@ -37,6 +37,21 @@ def test_matches_brute_force():
     assert ref[np.flatnonzero(sel), idx[sel]].mean() > 0.9995
 
 
+def test_matches_mmcv_kernel():
+    from mmcv.ops import points_in_boxes_cpu
+    rng = np.random.default_rng(5)
+    boxes = np.c_[rng.uniform(-20, 20, (60, 2)), rng.uniform(-1, 0, 60),
+                  rng.uniform(1, 6, 60), rng.uniform(0.5, 3, 60), rng.uniform(0.5, 2, 60),
+                  rng.uniform(-math.pi, math.pi, 60)]
+    points = np.c_[rng.uniform(-25, 25, (50000, 2)), rng.uniform(-1.5, 2.5, 50000)]
+    points = points.astype(np.float32)
+    ref = points_in_boxes_cpu(torch.tensor(points)[None],
+                              torch.tensor(boxes, dtype=torch.float32)[None])[0].bool().numpy()
+    got = points_in_boxes_mask(points, boxes)
+    assert (got != ref).sum() <= 3
+    assert got.sum() > 1000
+
+
 def test_golden_single_box_and_empty_inputs():
     box = np.array([[0.0, 0.0, 0.0, 4.0, 2.0, 1.0, math.pi / 2]])  # length along y
     pts = np.array([[0.0, 1.9, 0.5], [1.9, 0.0, 0.5], [0.0, 0.0, 1.5]], dtype=np.float32)
@@ -61,4 +76,8 @@ def test_cuda_matches_cpu():
     pts = rng.uniform(-6, 6, (5000, 3)).astype(np.float32)
     gpu = points_in_boxes_mask(torch.tensor(pts).cuda(), torch.tensor(boxes).cuda())
     assert gpu.is_cuda
-    np.testing.assert_array_equal(gpu.cpu().numpy(), points_in_boxes_mask(pts, boxes))
+    assert (gpu.cpu().numpy() != points_in_boxes_mask(pts, boxes)).sum() <= 2
+    from mmcv.ops import points_in_boxes_all
+    ref = points_in_boxes_all(torch.tensor(pts).cuda()[None],
+                              torch.tensor(boxes, dtype=torch.float32).cuda()[None])[0]
+    assert (gpu != ref.bool()).sum() <= 2

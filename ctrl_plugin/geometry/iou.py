@@ -1,18 +1,18 @@
 """BEV and 3D IoU of LiDAR boxes, pairwise and aligned, numpy or torch, CPU or CUDA.
 
 Boxes are ``(N, 7)`` ``(x, y, z_bottom, l, w, h, yaw)`` in one common frame. The rotated BEV
-intersection comes from mmcv's ``box_iou_rotated`` (CPU and CUDA kernels) in ``iof`` mode
-(intersection / area of the first box), evaluated only on pairs whose circumscribed circles
-overlap; the vertical overlap and the 3D union are plain torch.
-IoU is symmetric and invariant to reflections, so the clockwise flag of the kernel does not
-matter. Computation is float32; outputs are float32 in the input's array kind and device.
+intersection is :func:`~ctrl_plugin.geometry.polygon.rect_intersection_area` (plain torch,
+float64, CPU and CUDA; mmcv's ``box_iou_rotated`` is unstable for nearly identical boxes, see
+that module), evaluated only on pairs whose circumscribed circles overlap; the vertical
+overlap and the 3D union are plain torch. Outputs are float32 in the input's array kind and
+device.
 """
 from typing import NamedTuple
 
 import torch
-from mmcv.ops import box_iou_rotated
 
 from ._array import Array, check_boxes, like, to_tensor
+from .polygon import rect_intersection_area
 
 _MIN_SIZE = 1e-4  # metres; guards the kernel against zero-area boxes
 
@@ -35,14 +35,8 @@ class IoUParts(NamedTuple):
     vol_b: torch.Tensor
 
 
-def _bev(boxes: torch.Tensor) -> torch.Tensor:
-    bev = boxes[:, [0, 1, 3, 4, 6]].clone()
-    bev[:, 2:4] = bev[:, 2:4].clamp(min=_MIN_SIZE)
-    return bev
-
-
-def _pairwise_iof(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """``(N, M)`` BEV intersection / area of ``a``, computed only for pairs whose
+def _pairwise_inter(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``(N, M)`` BEV intersection area, computed only for pairs whose
     circumscribed circles overlap (all other pairs are exactly 0). In a driving scene almost
     all pairs are far apart, so this is what makes a 200 × 200 IoU matrix cheap."""
     radius_a = 0.5 * torch.hypot(a[:, 3], a[:, 4])
@@ -51,8 +45,14 @@ def _pairwise_iof(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     ia, ib = torch.nonzero(dist < radius_a[:, None] + radius_b[None], as_tuple=True)
     out = a.new_zeros((a.shape[0], b.shape[0]))
     if ia.numel():
-        out[ia, ib] = box_iou_rotated(_bev(a[ia]), _bev(b[ib]), mode='iof', aligned=True)
+        out[ia, ib] = _aligned_inter(a[ia], b[ib])
     return out
+
+
+def _aligned_inter(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """BEV intersection area of aligned pairs (float32, square metres)."""
+    cols = [0, 1, 3, 4, 6]
+    return rect_intersection_area(a[:, cols], b[:, cols]).float()
 
 
 def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts:
@@ -80,11 +80,7 @@ def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts
         shape = (a.shape[0],) if aligned else (a.shape[0], b.shape[0])
         zeros = a.new_zeros(shape)
         return IoUParts(zeros, zeros.clone(), area_a, area_b, vol_a, vol_b)
-    if aligned:
-        iof = box_iou_rotated(_bev(a), _bev(b), mode='iof', aligned=True)
-    else:
-        iof = _pairwise_iof(a, b)
-    inter_bev = iof * area_a
+    inter_bev = _aligned_inter(a, b) if aligned else _pairwise_inter(a, b)
     overlap_h = torch.minimum(top_a, top_b) - torch.maximum(bottom_a, bottom_b)
     inter_3d = inter_bev * overlap_h.clamp(min=0.0)
     return IoUParts(inter_bev, inter_3d, area_a, area_b, vol_a, vol_b)

@@ -72,3 +72,19 @@ def test_cuda_matches_cpu():
     gpu = iou_3d(torch.tensor(a).cuda(), torch.tensor(b).cuda())
     assert gpu.is_cuda
     np.testing.assert_allclose(gpu.cpu().numpy(), iou_3d(a, b), atol=1e-4)
+
+
+def test_half_turn_and_far_from_origin_are_robust():
+    # mmcv's kernel alone returns 0 for ~8 % of identical boxes whose yaw differs by π
+    rng = np.random.default_rng(4)
+    b = random_boxes(rng, 2000, spread=40.0)
+    flipped = b.copy()
+    flipped[:, 6] += math.pi
+    assert iou_3d(b, flipped, aligned=True).min() > 0.999
+    assert np.diag(bev_iou(b[:300], flipped[:300])).min() > 0.999
+    far = b.copy()
+    far[:, :2] += 5000.0  # world coordinates of a long log
+    shifted = far.copy()
+    shifted[:, 0] += 0.5
+    np.testing.assert_allclose(iou_3d(far, shifted, aligned=True),
+                               iou_3d(b, b + [0.5, 0, 0, 0, 0, 0, 0], aligned=True), atol=1e-4)

@@ -1,0 +1,1 @@
+"""Evaluation: Waymo-style detection, MOT and inspection metrics."""

@@ -1,0 +1,237 @@
+"""Waymo-style detection metrics: AP and APH per class, LEVEL_1 and LEVEL_2, 3D or BEV IoU.
+
+The semantics follow the official Waymo implementation (see ``shared/REFERENCE.md``):
+
+* GT with 0 LiDAR points are dropped (``num_points == -1``, unknown, is kept).
+  LEVEL_2 = ``≤ 5`` points or annotated level 2 (``EvalSet.difficulty``).
+* Per frame and class, predictions with ``score ≥ cutoff`` are matched to GT by the Hungarian
+  algorithm on IoU; pairs below the class threshold (vehicle 0.7, pedestrian 0.5, cyclist
+  0.5; the paper's strict 0.8 / 0.6 / 0.6) are never matched (:mod:`.matching`).
+* Score cutoffs ``0.00, 0.01, …, 1.00`` (101). At each: ``TP`` = matched predictions,
+  ``FP`` = unmatched predictions. LEVEL_2: ``FN`` = unmatched GT. LEVEL_1: all GT take part
+  in the matching, a prediction matched to a LEVEL_2 GT still counts as a TP (not an FP), and
+  only LEVEL_1 GT can be missed (``FN`` = unmatched LEVEL_1 GT).
+* ``precision = TP / (TP + FP)`` (cutoffs without predictions give no point),
+  ``recall = TP / (TP + FN)``. APH replaces TP by the heading-weighted TP, weight
+  ``1 − |Δheading| / π`` with Δheading wrapped to ``[0, π]``.
+* AP from the (recall, precision) points (:func:`average_precision`): the max precision per
+  distinct recall, plus ``(0, 1)``; from high recall to low the running max precision (the
+  monotone envelope), with points inserted every 0.05 of recall inside larger gaps; the
+  precision of the recall-0 point set to that of the next point; AP = trapezoidal area.
+
+Classes are indices into ``('Car', 'Pedestrian', 'Cyclist')``; Waymo calls class 0 VEHICLE.
+"""
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Tuple
+from typing import Sequence as Seq
+
+import numpy as np
+
+from ...geometry import iou_parts, wrap_yaw
+from .eval_set import EvalSet
+from .matching import cutoff_count, match_all_cutoffs
+
+CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+DEFAULT_IOU = {'Car': 0.7, 'Pedestrian': 0.5, 'Cyclist': 0.5}
+STRICT_IOU = {'Car': 0.8, 'Pedestrian': 0.6, 'Cyclist': 0.6}
+DEFAULT_CUTOFFS = np.round(np.linspace(0.0, 1.0, 101), 2)
+RECALL_STEP = 0.05
+
+
+def heading_weight(yaw_a: np.ndarray, yaw_b: np.ndarray) -> np.ndarray:
+    """``1 − |Δ| / π`` with ``Δ`` the heading difference wrapped to ``[0, π]``."""
+    return 1.0 - np.abs(wrap_yaw(np.asarray(yaw_a) - np.asarray(yaw_b))) / math.pi
+
+
+def average_precision(recall: np.ndarray, precision: np.ndarray,
+                      step: float = RECALL_STEP) -> float:
+    """Waymo AP from (recall, precision) points (see module doc); NaN without points."""
+    recall = np.asarray(recall, np.float64)
+    precision = np.asarray(precision, np.float64)
+    ok = np.isfinite(recall) & np.isfinite(precision)
+    recall, precision = recall[ok], precision[ok]
+    if recall.size == 0:
+        return float('nan')
+    best: Dict[float, float] = {}
+    for r, p in zip(recall, precision):
+        best[r] = max(best.get(r, 0.0), p)
+    best.setdefault(0.0, 1.0)
+    rs = np.array(sorted(best, reverse=True))
+    ps = np.array([best[r] for r in rs])
+    env = np.maximum.accumulate(ps)                 # high recall → low recall
+    pts_r, pts_p = [rs[0]], [env[0]]
+    for i in range(1, len(rs)):
+        hi_r, lo_r = rs[i - 1], rs[i]
+        r = hi_r - step
+        while r > lo_r + 1e-12:                     # gap > step: envelope is env[i-1]
+            pts_r.append(r)
+            pts_p.append(env[i - 1])
+            r -= step
+        pts_r.append(lo_r)
+        pts_p.append(env[i])
+    pts_r, pts_p = np.array(pts_r[::-1]), np.array(pts_p[::-1])
+    if len(pts_p) > 1:
+        pts_p[0] = pts_p[1]                         # recall-0 point gets the next precision
+    return float(np.trapz(pts_p, pts_r))
+
+
+@dataclass
+class ClassCurve:
+    """Counts per cutoff for one class, level and IoU setting (``(C,)`` arrays)."""
+
+    tp: np.ndarray
+    tp_heading: np.ndarray
+    fp: np.ndarray
+    fn: np.ndarray
+
+    @property
+    def precision(self) -> np.ndarray:
+        """TP / (TP + FP); NaN where a cutoff keeps no prediction."""
+        with np.errstate(invalid='ignore', divide='ignore'):
+            return np.where(self.tp + self.fp > 0, self.tp / (self.tp + self.fp), np.nan)
+
+    @property
+    def recall(self) -> np.ndarray:
+        """TP / (TP + FN); NaN without GT."""
+        with np.errstate(invalid='ignore', divide='ignore'):
+            return np.where(self.tp + self.fn > 0, self.tp / (self.tp + self.fn), np.nan)
+
+    def ap(self) -> float:
+        """Average precision."""
+        return average_precision(self.recall, self.precision)
+
+    def aph(self) -> float:
+        """Heading-weighted average precision."""
+        with np.errstate(invalid='ignore', divide='ignore'):
+            prec = np.where(self.tp + self.fp > 0, self.tp_heading / (self.tp + self.fp), np.nan)
+            rec = np.where(self.tp + self.fn > 0, self.tp_heading / (self.tp + self.fn), np.nan)
+        return average_precision(rec, prec)
+
+
+@dataclass
+class DetectionResult:
+    """AP/APH per class and level for one IoU setting.
+
+    Attributes:
+        iou_type: ``'3d'`` or ``'bev'``.
+        thresholds: class name → IoU threshold.
+        ap, aph: ``{(class name, level): value}`` with level 1 or 2 (NaN: no GT).
+        curves: the underlying counts per (class, level).
+        num_gt: ``{(class name, level): GT count}``.
+    """
+
+    iou_type: str
+    thresholds: Dict[str, float]
+    ap: Dict[Tuple[str, int], float] = field(default_factory=dict)
+    aph: Dict[Tuple[str, int], float] = field(default_factory=dict)
+    curves: Dict[Tuple[str, int], ClassCurve] = field(default_factory=dict)
+    num_gt: Dict[Tuple[str, int], int] = field(default_factory=dict)
+
+    def mean(self, metric: str = 'aph', level: int = 2) -> float:
+        """Mean over classes with GT of ``ap`` or ``aph`` at ``level``."""
+        vals = [v for (c, lv), v in getattr(self, metric).items() if lv == level
+                and np.isfinite(v)]
+        return float(np.mean(vals)) if vals else float('nan')
+
+
+class FramePairs:
+    """IoU (3D and BEV) and heading weights of one frame and class, computed once."""
+
+    __slots__ = ('pred', 'gt', 'iou3d', 'ioubev', 'weight')
+
+    def __init__(self, pred: np.ndarray, gt: np.ndarray, pred_boxes: np.ndarray,
+                 gt_boxes: np.ndarray) -> None:
+        self.pred, self.gt = pred, gt
+        parts = iou_parts(pred_boxes, gt_boxes)
+        inter3 = parts.inter_3d.numpy().astype(np.float64)
+        interb = parts.inter_bev.numpy().astype(np.float64)
+        vol = (parts.vol_a + parts.vol_b).numpy()
+        area = (parts.area_a + parts.area_b).numpy()
+        self.iou3d = inter3 / np.maximum(vol - inter3, 1e-8)
+        self.ioubev = interb / np.maximum(area - interb, 1e-8)
+        self.weight = heading_weight(pred_boxes[:, None, 6], gt_boxes[None, :, 6])
+
+
+def class_pairs(gt: EvalSet, pred: EvalSet, label: int) -> Tuple[List[FramePairs], dict]:
+    """Per-frame pair data of one class, and the index arrays used by the accumulation."""
+    g = np.flatnonzero((gt.labels == label) & (gt.num_points != 0))
+    p = np.flatnonzero(pred.labels == label)
+    frames = []
+    g_by = _group(gt.frame_id[g])
+    p_by = _group(pred.frame_id[p])
+    for f, pi in p_by.items():
+        gi = g_by.get(f)
+        if gi is None:
+            continue
+        frames.append(FramePairs(p[pi], g[gi], pred.boxes[p[pi]], gt.boxes[g[gi]]))
+    return frames, dict(gt=g, pred=p)
+
+
+def _group(frame_ids: np.ndarray) -> Dict[int, np.ndarray]:
+    order = np.argsort(frame_ids, kind='stable')
+    uniq, starts = np.unique(frame_ids[order], return_index=True)
+    ends = np.append(starts[1:], len(order))
+    return {int(f): order[s:e] for f, s, e in zip(uniq, starts, ends)}
+
+
+def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet,
+               iou_type: str, threshold: float, cutoffs: np.ndarray
+               ) -> Dict[int, ClassCurve]:
+    """Counts per cutoff at LEVEL_1 and LEVEL_2 for one class and IoU setting."""
+    n_cut = len(cutoffs)
+    n_in = cutoff_count(pred.scores[index['pred']], cutoffs)
+    n_pred = np.cumsum(np.bincount(n_in, minlength=n_cut + 1)[::-1])[::-1][1:]
+    level2 = gt.difficulty[index['gt']] >= 2
+    n_gt = {1: int((~level2).sum()), 2: int(level2.size)}
+    diff_tp = np.zeros(n_cut + 1)
+    diff_tph = np.zeros(n_cut + 1)
+    diff_tp_l1gt = np.zeros(n_cut + 1)
+    for fp in frames:
+        iou = fp.iou3d if iou_type == '3d' else fp.ioubev
+        m = match_all_cutoffs(iou, pred.scores[fp.pred], cutoffs, threshold)
+        if m.pred.size == 0:
+            continue
+        w = fp.weight[m.pred, m.gt]
+        l1 = gt.difficulty[fp.gt[m.gt]] < 2
+        for arr, val in ((diff_tp, np.ones(m.pred.size)), (diff_tph, w),
+                         (diff_tp_l1gt, l1.astype(float))):
+            np.add.at(arr, m.cut_lo, val)
+            np.add.at(arr, m.cut_hi, -val)
+    tp = np.cumsum(diff_tp)[:n_cut]
+    tph = np.cumsum(diff_tph)[:n_cut]
+    tp_l1gt = np.cumsum(diff_tp_l1gt)[:n_cut]
+    fp_count = n_pred - tp
+    return {2: ClassCurve(tp, tph, fp_count, n_gt[2] - tp),
+            1: ClassCurve(tp, tph, fp_count, n_gt[1] - tp_l1gt)}
+
+
+def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
+                       thresholds: Dict[str, float] = None,
+                       classes: Seq[str] = CLASSES,
+                       cutoffs: np.ndarray = DEFAULT_CUTOFFS) -> DetectionResult:
+    """AP/APH of ``pred`` against ``gt`` for every class and both levels.
+
+    Args:
+        gt, pred: :class:`EvalSet` with shared ``frame_id`` values.
+        iou_type: ``'3d'`` or ``'bev'``.
+        thresholds: class name → IoU threshold (default vehicle 0.7, others 0.5).
+        classes: class names in label order.
+        cutoffs: ascending score cutoffs.
+    """
+    if iou_type not in ('3d', 'bev'):
+        raise ValueError(f"iou_type must be '3d' or 'bev', got {iou_type!r}")
+    thresholds = dict(DEFAULT_IOU if thresholds is None else thresholds)
+    result = DetectionResult(iou_type, thresholds)
+    for label, name in enumerate(classes):
+        frames, index = class_pairs(gt, pred, label)
+        curves = accumulate(frames, index, gt, pred, iou_type, thresholds[name], cutoffs)
+        level2 = gt.difficulty[index['gt']] >= 2
+        for level, curve in curves.items():
+            key = (name, level)
+            result.curves[key] = curve
+            result.num_gt[key] = int((~level2).sum() if level == 1 else level2.size)
+            has_gt = result.num_gt[key] > 0
+            result.ap[key] = curve.ap() if has_gt else float('nan')
+            result.aph[key] = curve.aph() if has_gt else float('nan')
+    return result

@@ -8,9 +8,11 @@ from . import compat
 
 compat.apply_all()
 
-from . import data, geometry, structures  # noqa: E402
+from . import data, evaluation, geometry, structures  # noqa: E402
 from .datasets import SequenceFrameDataset  # noqa: E402
+from .evaluation import WaymoStyleMetric  # noqa: E402
 
 __version__ = '0.1.0'
 
-__all__ = ['compat', 'data', 'geometry', 'structures', 'SequenceFrameDataset', '__version__']
+__all__ = ['compat', 'data', 'evaluation', 'geometry', 'structures', 'SequenceFrameDataset',
+           'WaymoStyleMetric', '__version__']

@@ -53,3 +53,5 @@ val_dataloader = dict(
                  metainfo=metainfo, test_mode=True, box_type_3d='LiDAR',
                  backend_args=backend_args))
 test_dataloader = val_dataloader
+val_evaluator = dict(type='WaymoStyleMetric')
+test_evaluator = val_evaluator

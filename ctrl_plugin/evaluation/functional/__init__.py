@@ -10,9 +10,16 @@ from .detection import (
                         heading_weight,
 )
 from .eval_set import EvalSet, frame_index, gt_eval_set, prediction_eval_set, trackset_eval_set
+from .export import export_npz, load_npz
+from .inspection import InspectionResult, evaluate_inspection
 from .matching import CutoffMatches, match_all_cutoffs
+from .mot import MOTResult, evaluate_mot
+from .report import EvaluationReport, evaluate_all
 
 __all__ = ['CLASSES', 'DEFAULT_CUTOFFS', 'DEFAULT_IOU', 'STRICT_IOU', 'DetectionResult',
            'average_precision', 'evaluate_detection', 'heading_weight', 'EvalSet',
+           'detections_eval_set',
            'frame_index', 'gt_eval_set', 'prediction_eval_set', 'trackset_eval_set',
-           'CutoffMatches', 'match_all_cutoffs']
+           'CutoffMatches', 'match_all_cutoffs', 'export_npz', 'load_npz', 'InspectionResult',
+           'evaluate_inspection', 'MOTResult', 'evaluate_mot', 'EvaluationReport',
+           'evaluate_all']

@@ -14,7 +14,7 @@ from typing import Sequence as Seq
 import numpy as np
 
 from ...geometry import world_to_ego_boxes
-from ...structures import Sequence, TrackSet
+from ...structures import Sequence, SequenceDetections, TrackSet
 
 
 @dataclass
@@ -157,4 +157,21 @@ def trackset_eval_set(sequences: Seq[Sequence], tracksets: Seq[TrackSet],
             boxes = world_to_ego_boxes(ft.boxes_world[keep], seq.frames[f].ego2world)
             tid = _int_ids(np.char.add(ts.sequence_name + '/', ft.track_ids[keep]), table)
             per_frame[(seq.name, f)] = (boxes, ft.scores[keep], ft.labels[keep], tid)
+    return prediction_eval_set(sequences, per_frame)
+
+
+def detections_eval_set(sequences: Seq[Sequence],
+                        detections: Seq[SequenceDetections]) -> EvalSet:
+    """Base detections (ego frame, no track ids) as predictions for the GT ``sequences``."""
+    by_name = {s.name: s for s in sequences}
+    per_frame = {}
+    for det in detections:
+        seq = by_name.get(det.sequence_name)
+        if seq is None:
+            raise ValueError(f'detections {det.sequence_name!r}: no such GT sequence')
+        if len(det) != len(seq):
+            raise ValueError(f'detections {det.sequence_name!r}: {len(det)} frames, the '
+                             f'sequence has {len(seq)}')
+        for f, fd in enumerate(det.frames):
+            per_frame[(seq.name, f)] = (fd.bboxes_3d, fd.scores, fd.labels, None)
     return prediction_eval_set(sequences, per_frame)

@@ -1,0 +1,92 @@
+"""One call that runs every metric, a table for people and a flat dict for machines."""
+from dataclasses import dataclass, field
+from typing import Dict, Optional
+from typing import Sequence as Seq
+
+import numpy as np
+
+from .detection import CLASSES, DEFAULT_IOU, STRICT_IOU, DetectionResult, evaluate_detection
+from .eval_set import EvalSet
+from .inspection import InspectionResult, evaluate_inspection
+from .mot import MOTResult, evaluate_mot
+
+
+@dataclass
+class EvaluationReport:
+    """Everything the evaluation computes for one prediction set.
+
+    Attributes:
+        det_3d: 3D IoU, thresholds vehicle 0.7 / others 0.5.
+        det_3d_strict: 3D IoU, the paper's strict 0.8 / 0.6 / 0.6.
+        det_bev: BEV IoU, default thresholds.
+        inspection: T-FN / H-FP / H-TP per class.
+        mot: MOT metrics per class, when the predictions carry track ids.
+    """
+
+    det_3d: DetectionResult
+    det_3d_strict: DetectionResult
+    det_bev: DetectionResult
+    inspection: Dict[str, InspectionResult]
+    mot: Optional[Dict[str, MOTResult]] = None
+    classes: Seq[str] = field(default_factory=lambda: CLASSES)
+
+    def flat(self) -> Dict[str, float]:
+        """``{'Car/L2_3D_APH': …, …}``: every number, keyed ``class/metric``."""
+        out = {}
+        for c in self.classes:
+            for lv in (1, 2):
+                out[f'{c}/L{lv}_3D_AP'] = self.det_3d.ap[(c, lv)]
+                out[f'{c}/L{lv}_3D_APH'] = self.det_3d.aph[(c, lv)]
+                out[f'{c}/L{lv}_BEV_AP'] = self.det_bev.ap[(c, lv)]
+                out[f'{c}/L{lv}_3D_AP_strict'] = self.det_3d_strict.ap[(c, lv)]
+            if c in self.inspection:
+                ins = self.inspection[c]
+                out[f'{c}/T-FN_%'] = ins.t_fn_pct
+                out[f'{c}/H-FP_%'] = ins.h_fp_pct
+                out[f'{c}/H-TP_%'] = ins.h_tp_pct
+            if self.mot and c in self.mot:
+                m = self.mot[c]
+                out[f'{c}/MOTA'] = m.mota
+                out[f'{c}/MOTP'] = m.motp
+                out[f'{c}/mismatch_%'] = 100.0 * m.mismatch_ratio
+        for lv in (1, 2):
+            out[f'mean/L{lv}_3D_APH'] = self.det_3d.mean('aph', lv)
+        return {k: float(v) for k, v in out.items()}
+
+    def table(self, title: str = '') -> str:
+        """Classes as rows, metrics as columns (AP/APH in %, like the paper)."""
+        cols = ['L1 AP', 'L1 APH', 'L2 AP', 'L2 APH', 'L2 BEV', 'L2 strict', 'T-FN%',
+                'H-FP%', 'H-TP%'] + (['MOTA', 'IDS'] if self.mot else [])
+        head = f'{"class":<11}' + ''.join(f'{c:>10}' for c in cols) + f'{"#GT L2":>9}'
+        lines = ([title] if title else []) + [head, '-' * len(head)]
+        for c in self.classes:
+            vals = [self.det_3d.ap[(c, 1)], self.det_3d.aph[(c, 1)], self.det_3d.ap[(c, 2)],
+                    self.det_3d.aph[(c, 2)], self.det_bev.ap[(c, 2)],
+                    self.det_3d_strict.ap[(c, 2)]]
+            vals = [100 * v for v in vals]
+            ins = self.inspection.get(c)
+            vals += [ins.t_fn_pct, ins.h_fp_pct, ins.h_tp_pct] if ins else [np.nan] * 3
+            row = f'{c:<11}' + ''.join(f'{v:>10.2f}' for v in vals)
+            if self.mot:
+                m = self.mot.get(c)
+                row += (f'{100 * m.mota:>10.2f}{m.mismatches:>10d}' if m else
+                        f'{"nan":>10}{"-":>10}')
+            lines.append(row + f'{self.det_3d.num_gt[(c, 2)]:>9d}')
+        lines.append(f'{"mean":<11}{"":>10}{100 * self.det_3d.mean("aph", 1):>10.2f}{"":>10}'
+                     f'{100 * self.det_3d.mean("aph", 2):>10.2f}')
+        return '\n'.join(lines)
+
+
+def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
+                 with_mot: Optional[bool] = None) -> EvaluationReport:
+    """Detection (3D, strict 3D, BEV), inspection and — when ``pred`` has track ids
+    (``with_mot=None``: all ``≥ 0``) — MOT metrics."""
+    if with_mot is None:
+        with_mot = len(pred) > 0 and bool((pred.track_ids >= 0).all())
+    return EvaluationReport(
+        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes),
+        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes),
+        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes),
+        inspection=evaluate_inspection(gt, pred, classes),
+        mot=evaluate_mot(gt, pred, classes=classes) if with_mot else None,
+        classes=tuple(classes))

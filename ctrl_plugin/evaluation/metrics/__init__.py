@@ -1,0 +1,4 @@
+"""Registered metrics (``METRICS``)."""
+from .waymo_style_metric import WaymoStyleMetric
+
+__all__ = ['WaymoStyleMetric']

@@ -1,0 +1,131 @@
+import math
+
+import numpy as np
+import pytest
+
+from ctrl_plugin.evaluation.functional import (
+    EvalSet,
+    evaluate_all,
+    evaluate_detection,
+    evaluate_inspection,
+    evaluate_mot,
+    export_npz,
+    load_npz,
+)
+from ctrl_plugin.geometry import iou_3d
+
+
+def tracks_set(frames, xs, ids, scores=None, n_frames=None, label=0):
+    k = len(frames)
+    boxes = np.c_[np.asarray(xs, float), np.zeros((k, 2)), np.full(k, 4.0), np.full(k, 2.0),
+                  np.full(k, 1.5), np.zeros(k)]
+    n_frames = n_frames or max(frames) + 1
+    return EvalSet(np.asarray(frames, np.int64), boxes, np.full(k, label, np.int64),
+                   np.ones(k) if scores is None else np.asarray(scores, float),
+                   np.asarray(ids, np.int64), np.full(k, 40), np.ones(k, np.int64),
+                   np.zeros(k, np.int64), {f: ('seq', f) for f in range(n_frames)})
+
+
+def two_objects(n=10):
+    # GT: object 0 at x = 0, object 1 at x = 20, frames 0..n-1
+    frames = [f for f in range(n) for _ in range(2)]
+    return tracks_set(frames, [0.0, 20.0] * n, [0, 1] * n)
+
+
+def test_perfect_tracks():
+    gt = two_objects()
+    res = evaluate_mot(gt, two_objects())['Car']
+    assert res.mota == pytest.approx(1.0) and res.mismatches == 0
+    assert res.motp == pytest.approx(0.0, abs=1e-5)
+
+
+def test_known_switches_and_misses():
+    n = 10
+    gt = two_objects(n)
+    frames, xs, ids = [], [], []
+    for f in range(n):
+        # track ids swap at frame 5 (2 switches); object 1 missed in frames 8, 9
+        a, b = (100, 200) if f < 5 else (200, 100)
+        frames += [f]
+        xs += [0.0]
+        ids += [a]
+        if f < 8:
+            frames += [f]
+            xs += [20.0]
+            ids += [b]
+    pred = tracks_set(frames, xs, ids, n_frames=n)
+    res = evaluate_mot(gt, pred)['Car']
+    assert res.mismatches == 2
+    assert res.mota == pytest.approx(1 - (2 + 0 + 2) / 20)
+
+
+def test_mota_and_ids_match_motmetrics():
+    mm = pytest.importorskip('motmetrics')
+    rng = np.random.default_rng(0)
+    n, objs = 30, 5
+    frames, xs, ids = [], [], []
+    pf, px, pid, ps = [], [], [], []
+    for f in range(n):
+        for o in range(objs):
+            frames.append(f)
+            xs.append(o * 10.0 + 0.05 * f)
+            ids.append(o)
+            if rng.random() < 0.85:  # detected, with noise and occasional id change
+                pf.append(f)
+                px.append(o * 10.0 + 0.05 * f + rng.normal(0, 0.3))
+                pid.append(o + 100 * (f // 12) * (o % 2))
+                ps.append(1.0)
+        if rng.random() < 0.3:  # a false positive
+            pf.append(f)
+            px.append(75.0 + rng.normal())
+            pid.append(999)
+            ps.append(1.0)
+    gt = tracks_set(frames, xs, ids, n_frames=n)
+    pred = tracks_set(pf, px, pid, ps, n_frames=n)
+    ours = evaluate_mot(gt, pred, cutoffs=np.array([0.0]))['Car']
+    acc = mm.MOTAccumulator(auto_id=False)
+    for f in range(n):
+        g, p = gt.frame_id == f, pred.frame_id == f
+        iou = iou_3d(gt.boxes[g], pred.boxes[p]).astype(float)
+        dist = np.where(iou >= 0.7, 1.0 - iou, np.nan)
+        acc.update(gt.track_ids[g].tolist(), pred.track_ids[p].tolist(), dist, frameid=f)
+    summary = mm.metrics.create().compute(acc, metrics=['mota', 'num_switches'])
+    assert ours.mismatches == int(summary['num_switches'].iloc[0])
+    assert ours.mota == pytest.approx(float(summary['mota'].iloc[0]), abs=1e-9)
+
+
+def test_inspection_counts():
+    # 4 GT in frame 0; predictions: one exact (H-TP), one shifted 0.5 m (TP, not H-TP),
+    # one far away (FP), GT #3 totally missed
+    gt = tracks_set([0] * 4, [0.0, 10.0, 20.0, 30.0], [0, 1, 2, 3])
+    pred = tracks_set([0] * 3, [0.0, 10.5, 60.0], [0, 1, 2], scores=[0.9, 0.8, 0.7])
+    res = evaluate_inspection(gt, pred)['Car']
+    assert res.num_gt == 4 and res.t_fn == 2  # GT at 20 and 30 overlap nothing
+    assert res.h_tp == 1
+    # recall reaches 50 % (2 of 4) only with both TPs: s50 = 0.8, so the FP (0.7) is not H-FP
+    assert res.score_at_50_recall == pytest.approx(0.8) and res.h_fp == 0
+
+
+def test_export_round_trip(tmp_path):
+    gt = two_objects()
+    gt.boxes[:, 6] = np.linspace(-3, 3, len(gt))
+    path = export_npz(gt, str(tmp_path / 'gt.npz'))
+    data = np.load(path)
+    assert data['cls'].tolist() == [1] * len(gt)
+    np.testing.assert_allclose(data['box'][:, 2], gt.boxes[:, 2] + gt.boxes[:, 5] / 2)
+    assert len(np.unique(data['frame_id'])) == 10
+    back = load_npz(path)
+    np.testing.assert_allclose(back.boxes, gt.boxes)
+    np.testing.assert_array_equal(back.track_ids, gt.track_ids)
+    assert back.frame_keys == gt.frame_keys
+
+
+def test_report_table_and_flat():
+    gt = two_objects()
+    rep = evaluate_all(gt, two_objects())
+    flat = rep.flat()
+    assert flat['Car/L2_3D_APH'] == pytest.approx(1.0) and flat['Car/MOTA'] == pytest.approx(1)
+    assert math.isnan(flat['Pedestrian/L2_3D_AP'])
+    table = rep.table('test')
+    assert 'Car' in table and '100.00' in table
+    assert evaluate_detection(gt, two_objects()).ap[('Car', 1)] == pytest.approx(1.0)

@@ -1,0 +1,291 @@
+"""Scenario of a synthetic driving log: road, ego motion, agents and static clutter.
+
+Everything lives in the **world** frame (metres, radians, z up). Traffic is laid out in road
+coordinates — arc length ``s`` along a curved road and lateral offset ``d`` (left positive) —
+so agents keep to lanes, sidewalks and parking strips and their headings follow the road:
+
+=========  ===================================================================
+ d (m)      what
+=========  ===================================================================
+ ±1.75      car lanes (−: ego's direction, +: oncoming); ±5.25 second lanes
+ ±7.6       bike lanes (cyclists)
+ ±9.6       parked cars (static GT cars)
+ ±11.5…13   sidewalks (pedestrians walk along them; some cross the road)
+ ±14…22     poles, walls with gaps, vegetation blobs (clutter, no GT)
+=========  ===================================================================
+
+Agents move with constant velocity, with acceleration/stops, or turn off the road at a
+constant turn rate; some exist only for a short interval. The ground is a plane with a slight
+slope and low-frequency bumps (:meth:`World.ground_z`).
+"""
+import math
+from dataclasses import dataclass, field
+from typing import List, Tuple
+
+import numpy as np
+
+from . import shapes
+
+#: fraction of the GT box (l and w, h) that an agent's mesh fills
+MESH_FILL = (0.94, 0.97)
+# (mean, std) of l, w, h per class, metres (Waymo-like)
+SIZE_PRIORS = {0: ((4.5, 0.5), (1.9, 0.12), (1.6, 0.15)),
+               1: ((0.8, 0.1), (0.8, 0.1), (1.75, 0.1)),
+               2: ((1.8, 0.15), (0.7, 0.08), (1.7, 0.1))}
+
+
+@dataclass
+class WorldConfig:
+    """Knobs of a scenario (defaults: a 20 s urban log).
+
+    Attributes:
+        num_frames: frames at ``1 / dt`` Hz.
+        dt: seconds between frames.
+        ego_speed: (min, max) cruise speed, m/s; ``stop_prob`` chance of one 3–6 s stop.
+        max_curvature: largest road curvature, 1/m.
+        num_moving_cars, num_parked_cars, num_pedestrians, num_cyclists: agents.
+        short_lived_fraction: share of agents that exist for only 10–40 frames.
+        turning_fraction: share of moving cars that turn off the road.
+        num_poles, num_walls, num_blobs: static clutter objects.
+    """
+
+    num_frames: int = 200
+    dt: float = 0.1
+    ego_speed: Tuple[float, float] = (7.0, 12.0)
+    stop_prob: float = 0.4
+    max_curvature: float = 1.0 / 80.0
+    num_moving_cars: int = 28
+    num_parked_cars: int = 24
+    num_pedestrians: int = 26
+    num_cyclists: int = 8
+    short_lived_fraction: float = 0.15
+    turning_fraction: float = 0.15
+    num_poles: int = 40
+    num_walls: int = 14
+    num_blobs: int = 30
+
+
+@dataclass
+class Agent:
+    """A GT object: ``label`` (0 Car, 1 Pedestrian, 2 Cyclist), size ``(l, w, h)`` and, per
+    frame, world pose ``x, y, yaw`` (``(F,)`` each) and ``active`` (exists in that frame)."""
+
+    track_id: str
+    label: int
+    size: Tuple[float, float, float]
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    active: np.ndarray
+    mesh: shapes.Mesh = None
+    reflectivity: float = 0.5
+
+
+@dataclass
+class StaticObject:
+    """Clutter (no GT): a mesh at world pose ``(x, y, yaw)`` on the ground."""
+
+    kind: str
+    x: float
+    y: float
+    yaw: float
+    mesh: shapes.Mesh
+    reflectivity: float = 0.3
+
+
+class Road:
+    """A curved road sampled every 0.5 m of arc length from ``s_min`` to ``s_max``."""
+
+    def __init__(self, rng: np.random.Generator, s_min: float, s_max: float,
+                 max_curvature: float) -> None:
+        self.s = np.arange(s_min, s_max + 0.5, 0.5)
+        knots = np.arange(s_min, s_max + 60.0, 60.0)
+        kappa_k = rng.uniform(-max_curvature, max_curvature, len(knots))
+        kappa_k[rng.random(len(knots)) < 0.5] = 0.0  # straight stretches
+        kappa = np.interp(self.s, knots, kappa_k)
+        heading = np.concatenate([[0.0], np.cumsum(kappa[:-1] * 0.5)])
+        heading -= np.interp(0.0, self.s, heading)  # heading 0 at s = 0
+        x = np.concatenate([[0.0], np.cumsum(np.cos(heading[:-1]) * 0.5)])
+        y = np.concatenate([[0.0], np.cumsum(np.sin(heading[:-1]) * 0.5)])
+        self.x = x - np.interp(0.0, self.s, x)
+        self.y = y - np.interp(0.0, self.s, y)
+        self.heading = heading
+
+    def point(self, s, d) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World ``x, y`` and road heading at arc length ``s`` and lateral offset ``d``."""
+        s = np.clip(s, self.s[0], self.s[-1])
+        h = np.interp(s, self.s, self.heading)
+        x = np.interp(s, self.s, self.x) - np.sin(h) * d
+        y = np.interp(s, self.s, self.y) + np.cos(h) * d
+        return x, y, h
+
+
+class World:
+    """A whole scenario built from a seed (see module docstring)."""
+
+    def __init__(self, seed: int, cfg: WorldConfig = None) -> None:
+        self.cfg = cfg or WorldConfig()
+        self.rng = np.random.default_rng(seed)
+        c, rng = self.cfg, self.rng
+        n = c.num_frames
+        self.t = np.arange(n) * c.dt
+        speed = self._speed_profile(n, rng.uniform(*c.ego_speed), c.stop_prob)
+        self.ego_s = np.concatenate([[0.0], np.cumsum(speed[:-1] * c.dt)])
+        span = (self.ego_s[0] - 110.0, self.ego_s[-1] + 110.0)
+        self.road = Road(rng, span[0] - 150.0, span[1] + 150.0, c.max_curvature)
+        ex, ey, eh = self.road.point(self.ego_s, -1.75)
+        self.ego_xy, self.ego_yaw = np.stack([ex, ey], 1), eh
+        self.span = span
+        self.bumps = rng.uniform(0, 2 * math.pi, 4)
+        self.slope = rng.uniform(-0.01, 0.01, 2)
+        self.agents: List[Agent] = []
+        self.statics: List[StaticObject] = []
+        self._make_agents()
+        self._make_clutter()
+
+    # -- ground ---------------------------------------------------------------------------
+    def ground_z(self, x, y):
+        """Ground height (m) at world ``x, y``: slope plus two gentle sinusoids."""
+        b = self.bumps
+        return (self.slope[0] * x + self.slope[1] * y + 0.15 * np.sin(x / 23.0 + b[0])
+                * np.cos(y / 31.0 + b[1]) + 0.05 * np.sin(x / 7.0 + b[2] + y / 11.0))
+
+    def ego_pose(self, i: int) -> np.ndarray:
+        """``(4, 4)`` ego → world pose of frame ``i`` (upright, on the ground)."""
+        x, y = self.ego_xy[i]
+        yaw = self.ego_yaw[i]
+        pose = np.eye(4)
+        pose[:2, :2] = ((math.cos(yaw), -math.sin(yaw)), (math.sin(yaw), math.cos(yaw)))
+        pose[:3, 3] = (x, y, float(self.ground_z(x, y)))
+        return pose
+
+    # -- agents ---------------------------------------------------------------------------
+    def _speed_profile(self, n: int, cruise: float, stop_prob: float) -> np.ndarray:
+        v = np.full(n, cruise)
+        if self.rng.random() < stop_prob and n > 60:
+            start = int(self.rng.integers(10, n - 50))
+            length = int(self.rng.integers(30, 60))
+            ramp = 20
+            prof = np.ones(n)
+            prof[start:start + ramp] = np.linspace(1, 0, ramp)
+            prof[start + ramp:start + ramp + length] = 0.0
+            end = start + ramp + length
+            prof[end:end + ramp] = np.linspace(0, 1, len(prof[end:end + ramp]))
+            v = cruise * prof
+        return v
+
+    def _size(self, label: int) -> Tuple[float, float, float]:
+        return tuple(float(max(0.3, self.rng.normal(m, s))) for m, s in SIZE_PRIORS[label])
+
+    def _active(self) -> np.ndarray:
+        n = self.cfg.num_frames
+        active = np.ones(n, bool)
+        if self.rng.random() < self.cfg.short_lived_fraction:
+            length = int(self.rng.integers(10, 41))
+            start = int(self.rng.integers(0, max(1, n - length)))
+            active[:] = False
+            active[start:start + length] = True
+        return active
+
+    def _add(self, label: int, s: np.ndarray, d: np.ndarray, reverse: bool,
+             size=None, active=None) -> Agent:
+        size = size or self._size(label)
+        x, y, h = self.road.point(s, d)
+        ds = np.gradient(s) if len(s) > 1 else np.zeros(1)
+        dd = np.gradient(d) if len(d) > 1 else np.zeros(1)
+        yaw = h + np.arctan2(dd, np.where(np.abs(ds) < 1e-6, 1e-6, np.abs(ds)))
+        if reverse:
+            yaw = h + math.pi - np.arctan2(dd, np.where(np.abs(ds) < 1e-6, 1e-6, np.abs(ds)))
+        builder = {0: shapes.car, 1: shapes.pedestrian, 2: shapes.cyclist}[label]
+        # the surface sits a little inside its GT box, as real labels enclose their object
+        mesh = builder(size[0] * MESH_FILL[0], size[1] * MESH_FILL[0], size[2] * MESH_FILL[1])
+        agent = Agent(f'{["car", "ped", "cyc"][label]}_{len(self.agents):03d}', label, size,
+                      x, y, (yaw + math.pi) % (2 * math.pi) - math.pi,
+                      self._active() if active is None else active, mesh,
+                      float(self.rng.uniform(0.3, 0.9)))
+        self.agents.append(agent)
+        return agent
+
+    def _make_agents(self) -> None:
+        c, rng, t = self.cfg, self.rng, self.t
+        s_lo, s_hi = self.span
+        lanes = [-1.75, -5.25, 1.75, 5.25]
+        lane_speed = {d: rng.uniform(6.0, 14.0) for d in lanes}
+        for k in range(c.num_moving_cars):
+            d = lanes[k % 4]
+            reverse = d > 0
+            speed = lane_speed[d] + rng.uniform(-0.3, 0.3)
+            v = self._speed_profile(len(t), speed, 0.3)
+            s0 = s_lo + (k // 4 + rng.uniform(0, 0.6)) * (s_hi - s_lo) / max(
+                1, c.num_moving_cars // 4 + 1)
+            travel = np.concatenate([[0.0], np.cumsum(v[:-1] * c.dt)])
+            s = s0 - travel if reverse else s0 + travel
+            agent = self._add(0, s, np.full(len(t), d), reverse)
+            if rng.random() < c.turning_fraction:
+                self._turn_off(agent, v)
+        for k in range(c.num_parked_cars):
+            d = rng.choice([-9.6, 9.6])
+            s = np.full(len(t), rng.uniform(s_lo, s_hi))
+            self._add(0, s, np.full(len(t), d), bool(rng.random() < 0.5),
+                      active=np.ones(len(t), bool))
+        for _ in range(c.num_pedestrians):
+            side = rng.choice([-1.0, 1.0])
+            s0 = rng.uniform(s_lo, s_hi)
+            if rng.random() < 0.2:  # crossing the road from one sidewalk to the other
+                start = rng.uniform(0, t[-1] / 2)
+                d = np.clip(side * 12.0 - side * 1.3 * (t - start), -12.0, 12.0)
+                self._add(1, np.full(len(t), s0), d, False)
+            else:
+                v = 0.0 if rng.random() < 0.25 else rng.uniform(0.8, 1.6)
+                direction = rng.choice([-1.0, 1.0])
+                s = s0 + direction * v * t
+                self._add(1, s, np.full(len(t), side * rng.uniform(11.5, 13.0)),
+                          direction < 0)
+        for _ in range(c.num_cyclists):
+            side = rng.choice([-1.0, 1.0])
+            v = rng.uniform(3.0, 6.5)
+            s0 = rng.uniform(s_lo, s_hi)
+            reverse = side > 0
+            s = s0 - v * t if reverse else s0 + v * t
+            self._add(2, s, np.full(len(t), side * 7.6), reverse)
+
+    def _turn_off(self, agent: Agent, v: np.ndarray) -> None:
+        """From a random frame on, the car turns at constant rate by ±90° and drives on."""
+        n = len(agent.x)
+        k0 = int(self.rng.integers(n // 4, 3 * n // 4))
+        omega = self.rng.choice([-1.0, 1.0]) * max(v[k0], 3.0) / 9.0
+        x, y, yaw = agent.x.copy(), agent.y.copy(), agent.yaw.copy()
+        turned = 0.0
+        for k in range(k0 + 1, n):
+            step = omega * self.cfg.dt
+            if abs(turned) < math.pi / 2:
+                yaw[k] = yaw[k - 1] + step
+                turned += step
+            else:
+                yaw[k] = yaw[k - 1]
+            x[k] = x[k - 1] + v[k - 1] * self.cfg.dt * math.cos(yaw[k - 1])
+            y[k] = y[k - 1] + v[k - 1] * self.cfg.dt * math.sin(yaw[k - 1])
+        agent.x, agent.y = x, y
+        agent.yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
+
+    # -- clutter --------------------------------------------------------------------------
+    def _make_clutter(self) -> None:
+        c, rng = self.cfg, self.rng
+        s_lo, s_hi = self.span
+        for _ in range(c.num_poles):
+            d = rng.choice([-1, 1]) * rng.uniform(13.8, 14.5)
+            self._static('pole', rng.uniform(s_lo, s_hi), d, 0.0,
+                         shapes.pole(rng.uniform(0.1, 0.25), rng.uniform(3.0, 7.0)), 0.6)
+        for _ in range(c.num_walls):
+            d = rng.choice([-1, 1]) * rng.uniform(15.0, 17.0)
+            self._static('wall', rng.uniform(s_lo, s_hi), d, 0.0,
+                         shapes.wall(rng.uniform(8.0, 25.0), 0.3, rng.uniform(1.5, 3.5)), 0.25)
+        for _ in range(c.num_blobs):
+            d = rng.choice([-1, 1]) * rng.uniform(17.5, 22.0)
+            self._static('vegetation', rng.uniform(s_lo, s_hi), d, 0.0,
+                         shapes.blob(rng.uniform(0.6, 2.0), rng), 0.15)
+
+    def _static(self, kind, s, d, yaw_offset, mesh, reflectivity) -> None:
+        x, y, h = self.road.point(np.array([s]), np.array([d]))
+        self.statics.append(StaticObject(kind, float(x[0]), float(y[0]),
+                                         float(h[0] + yaw_offset), mesh, reflectivity))

@@ -1,0 +1,87 @@
+"""Score predictions (base detections or tracks) against GT sequences and print one table.
+
+Examples::
+
+    python tools/evaluate.py --gt data/synthetic/bench/val --pred work_dirs/dets/val
+    python tools/evaluate.py --gt data/sequences --pred work_dirs/tracks \
+        --json work_dirs/eval.json --dump-npz work_dirs/npz
+
+``--pred`` is a directory of per-sequence ``.npz`` files: detections
+(:class:`~ctrl_plugin.structures.SequenceDetections`) or tracks
+(:class:`~ctrl_plugin.structures.TrackSet`, world frame, with MOT metrics); the kind is read
+from each file. Sequences without a prediction file count as having no predictions.
+"""
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from ctrl_plugin.data import read_sequences
+from ctrl_plugin.evaluation.functional import (
+    detections_eval_set,
+    evaluate_all,
+    export_npz,
+    gt_eval_set,
+    trackset_eval_set,
+)
+from ctrl_plugin.structures import SequenceDetections, TrackSet
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """Command-line arguments."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--gt', required=True, help='directory of GT sequences')
+    parser.add_argument('--pred', required=True, help='directory of prediction .npz files')
+    parser.add_argument('--json', help='write every number to this JSON file')
+    parser.add_argument('--dump-npz', help='write gt.npz and pred.npz (interchange) here')
+    parser.add_argument('--title', default='', help='table title')
+    return parser.parse_args(argv)
+
+
+def load_predictions(pred_dir: str, sequences):
+    """Read every sequence's prediction file; returns ('detections'|'tracks', list)."""
+    if not os.path.isdir(pred_dir):
+        raise FileNotFoundError(f'--pred {pred_dir}: no such directory')
+    kinds, items = set(), []
+    for seq in sequences:
+        path = os.path.join(pred_dir, f'{seq.name}.npz')
+        if not os.path.isfile(path):
+            continue
+        with np.load(path, allow_pickle=False) as data:
+            kind = 'tracks' if 'track_ids' in data.files else 'detections'
+        kinds.add(kind)
+        items.append(TrackSet.load(path) if kind == 'tracks' else SequenceDetections.load(path))
+    if len(kinds) > 1:
+        raise ValueError(f'--pred {pred_dir}: mixes detection and track files')
+    if not items:
+        raise FileNotFoundError(f'--pred {pred_dir}: no <sequence>.npz for any GT sequence')
+    return kinds.pop(), items
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    args = parse_args(argv)
+    sequences = read_sequences(args.gt)
+    if not sequences:
+        raise SystemExit(f'--gt {args.gt}: no sequences')
+    kind, items = load_predictions(args.pred, sequences)
+    gt = gt_eval_set(sequences)
+    pred = (trackset_eval_set(sequences, items) if kind == 'tracks'
+            else detections_eval_set(sequences, items))
+    report = evaluate_all(gt, pred, with_mot=kind == 'tracks')
+    title = args.title or f'{kind} of {args.pred} vs {args.gt} ({len(sequences)} sequences)'
+    print(report.table(title))
+    if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        with open(args.json, 'w') as fh:
+            json.dump(report.flat(), fh, indent=1)
+    if args.dump_npz:
+        export_npz(gt, os.path.join(args.dump_npz, 'gt.npz'))
+        export_npz(pred, os.path.join(args.dump_npz, 'pred.npz'))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

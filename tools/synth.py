@@ -1,0 +1,71 @@
+"""Generate the synthetic benchmark (or the tiny test preset) in the project's format.
+
+Examples::
+
+    python tools/synth.py --preset bench --out data/synthetic        # 8 train + 4 val × 200
+    python tools/synth.py --preset tiny --out data/synthetic --workers 1
+
+Writes ``<out>/<preset>/<split>/synth_<seed>/``; sequences already there are reused (cache)
+unless ``--overwrite``. With ``--workers N`` sequences are generated in N processes (one
+torch/OpenMP thread each).
+"""
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+from ctrl_plugin.data.synthetic import PRESETS, generate_split, sequence_name
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """Command-line arguments."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--preset', default='bench', choices=sorted(PRESETS))
+    parser.add_argument('--out', default='data/synthetic')
+    parser.add_argument('--splits', nargs='*', help='default: all splits of the preset')
+    parser.add_argument('--frames', type=int, help='override frames per sequence')
+    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--overwrite', action='store_true')
+    return parser.parse_args(argv)
+
+
+def _one(job):
+    """Generate one sequence in a worker process (one thread)."""
+    import torch
+    torch.set_num_threads(1)
+    out, preset, split, seed, overwrite, frames = job
+    return generate_split(out, preset, [split], overwrite, frames, progress=False,
+                          seeds=[seed])
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    args = parse_args(argv)
+    cfg = PRESETS[args.preset]
+    splits = args.splits or list(cfg.splits)
+    if args.workers <= 1:
+        generate_split(args.out, args.preset, splits, args.overwrite, args.frames)
+    else:
+        from mmengine.utils import ProgressBar
+        jobs = []
+        for split in splits:
+            for seed in cfg.splits[split]:
+                dst = os.path.join(args.out, args.preset, split, sequence_name(seed))
+                if args.overwrite or not os.path.isfile(os.path.join(dst, 'sequence.pkl')):
+                    jobs.append((args.out, args.preset, split, seed, args.overwrite,
+                                 args.frames))
+        print(f'{len(jobs)} sequence(s) to generate with {args.workers} workers')
+        bar = ProgressBar(len(jobs))
+        os.environ['OMP_NUM_THREADS'] = '1'
+        with ProcessPoolExecutor(args.workers) as pool:
+            for _ in pool.map(_one, jobs):
+                bar.update()
+        print()
+    for split in splits:
+        root = os.path.join(args.out, args.preset, split)
+        print(f'{split}: {len(cfg.splits[split])} sequence(s) in {root}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

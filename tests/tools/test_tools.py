@@ -50,3 +50,21 @@ def test_dataset_summary_tool(tiny_sequence, capsys):
     cfg = TOOLS.parent / 'configs' / 'smoke' / 'sequence_frames_smoke.py'
     assert tool.main([str(cfg), '--data-root', str(root), '--splits', 'test']) == 0
     assert 'test: 5 samples' in capsys.readouterr().out
+
+
+def test_synth_simulate_evaluate_chain(tmp_path, capsys):
+    synth = load_tool('synth')
+    assert synth.main(['--preset', 'tiny', '--out', str(tmp_path / 'synth'), '--frames', '4',
+                       '--workers', '1', '--splits', 'val']) == 0
+    gt = tmp_path / 'synth' / 'tiny' / 'val'
+    sim = load_tool('simulate_detections')
+    assert sim.main([str(gt), '--out', str(tmp_path / 'dets')]) == 0
+    ev = load_tool('evaluate')
+    assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--json',
+                    str(tmp_path / 'e.json'), '--dump-npz', str(tmp_path / 'npz')]) == 0
+    out = capsys.readouterr().out
+    assert 'L2 APH' in out and 'Car' in out
+    import json
+    flat = json.load(open(tmp_path / 'e.json'))
+    assert 0.0 <= flat['Car/L1_3D_AP'] <= 1.0
+    assert (tmp_path / 'npz' / 'gt.npz').is_file() and (tmp_path / 'npz' / 'pred.npz').is_file()

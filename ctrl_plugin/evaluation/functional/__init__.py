@@ -9,7 +9,14 @@ from .detection import (
                         evaluate_detection,
                         heading_weight,
 )
-from .eval_set import EvalSet, frame_index, gt_eval_set, prediction_eval_set, trackset_eval_set
+from .eval_set import (
+                        EvalSet,
+                        detections_eval_set,
+                        frame_index,
+                        gt_eval_set,
+                        prediction_eval_set,
+                        trackset_eval_set,
+)
 from .export import export_npz, load_npz
 from .inspection import InspectionResult, evaluate_inspection
 from .matching import CutoffMatches, match_all_cutoffs

@@ -136,35 +136,57 @@ class DetectionResult:
 
 
 class FramePairs:
-    """IoU (3D and BEV) and heading weights of one frame and class, computed once."""
+    """IoU (3D and BEV) and heading weights of one frame and class (dense ``(P, G)``)."""
 
     __slots__ = ('pred', 'gt', 'iou3d', 'ioubev', 'weight')
 
-    def __init__(self, pred: np.ndarray, gt: np.ndarray, pred_boxes: np.ndarray,
-                 gt_boxes: np.ndarray) -> None:
+    def __init__(self, pred: np.ndarray, gt: np.ndarray, iou3d: np.ndarray,
+                 ioubev: np.ndarray, weight: np.ndarray) -> None:
         self.pred, self.gt = pred, gt
-        parts = iou_parts(pred_boxes, gt_boxes)
-        inter3 = parts.inter_3d.numpy().astype(np.float64)
-        interb = parts.inter_bev.numpy().astype(np.float64)
-        vol = (parts.vol_a + parts.vol_b).numpy()
-        area = (parts.area_a + parts.area_b).numpy()
-        self.iou3d = inter3 / np.maximum(vol - inter3, 1e-8)
-        self.ioubev = interb / np.maximum(area - interb, 1e-8)
-        self.weight = heading_weight(pred_boxes[:, None, 6], gt_boxes[None, :, 6])
+        self.iou3d, self.ioubev, self.weight = iou3d, ioubev, weight
 
 
 def class_pairs(gt: EvalSet, pred: EvalSet, label: int) -> Tuple[List[FramePairs], dict]:
-    """Per-frame pair data of one class, and the index arrays used by the accumulation."""
+    """Per-frame pair data of one class, and the index arrays used by the accumulation.
+
+    All candidate pairs of all frames (same frame, circumscribed circles overlapping) go
+    through one batched intersection call; the rest of each frame's matrix is exactly 0.
+    """
     g = np.flatnonzero((gt.labels == label) & (gt.num_points != 0))
     p = np.flatnonzero(pred.labels == label)
-    frames = []
     g_by = _group(gt.frame_id[g])
     p_by = _group(pred.frame_id[p])
+    blocks, cand_p, cand_g = [], [], []
     for f, pi in p_by.items():
         gi = g_by.get(f)
         if gi is None:
             continue
-        frames.append(FramePairs(p[pi], g[gi], pred.boxes[p[pi]], gt.boxes[g[gi]]))
+        pp, gg = p[pi], g[gi]
+        pb, gb = pred.boxes[pp], gt.boxes[gg]
+        dist = np.hypot(pb[:, None, 0] - gb[None, :, 0], pb[:, None, 1] - gb[None, :, 1])
+        reach = 0.5 * (np.hypot(pb[:, 3], pb[:, 4])[:, None] + np.hypot(gb[:, 3], gb[:, 4]))
+        ii, jj = np.nonzero(dist < reach)
+        blocks.append((pp, gg, ii, jj))
+        cand_p.append(pp[ii])
+        cand_g.append(gg[jj])
+    frames: List[FramePairs] = []
+    if blocks:
+        cp, cg = np.concatenate(cand_p), np.concatenate(cand_g)
+        parts = iou_parts(pred.boxes[cp], gt.boxes[cg], aligned=True)
+        inter_b = parts.inter_bev.numpy().astype(np.float64)
+        inter_3 = parts.inter_3d.numpy().astype(np.float64)
+        iou_b = inter_b / np.maximum((parts.area_a + parts.area_b).numpy() - inter_b, 1e-8)
+        iou_3 = inter_3 / np.maximum((parts.vol_a + parts.vol_b).numpy() - inter_3, 1e-8)
+        start = 0
+        for pp, gg, ii, jj in blocks:
+            end = start + len(ii)
+            m3 = np.zeros((len(pp), len(gg)))
+            mb = np.zeros((len(pp), len(gg)))
+            m3[ii, jj] = iou_3[start:end]
+            mb[ii, jj] = iou_b[start:end]
+            weight = heading_weight(pred.boxes[pp][:, None, 6], gt.boxes[gg][None, :, 6])
+            frames.append(FramePairs(pp, gg, np.clip(m3, 0, 1), np.clip(mb, 0, 1), weight))
+            start = end
     return frames, dict(gt=g, pred=p)
 
 
@@ -209,7 +231,8 @@ def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet
 def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
                        thresholds: Dict[str, float] = None,
                        classes: Seq[str] = CLASSES,
-                       cutoffs: np.ndarray = DEFAULT_CUTOFFS) -> DetectionResult:
+                       cutoffs: np.ndarray = DEFAULT_CUTOFFS,
+                       pairs: Dict[int, tuple] = None) -> DetectionResult:
     """AP/APH of ``pred`` against ``gt`` for every class and both levels.
 
     Args:
@@ -218,13 +241,15 @@ def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
         thresholds: class name → IoU threshold (default vehicle 0.7, others 0.5).
         classes: class names in label order.
         cutoffs: ascending score cutoffs.
+        pairs: ``{label: class_pairs(gt, pred, label)}`` computed once and shared by several
+            calls (optional).
     """
     if iou_type not in ('3d', 'bev'):
         raise ValueError(f"iou_type must be '3d' or 'bev', got {iou_type!r}")
     thresholds = dict(DEFAULT_IOU if thresholds is None else thresholds)
     result = DetectionResult(iou_type, thresholds)
     for label, name in enumerate(classes):
-        frames, index = class_pairs(gt, pred, label)
+        frames, index = pairs[label] if pairs else class_pairs(gt, pred, label)
         curves = accumulate(frames, index, gt, pred, iou_type, thresholds[name], cutoffs)
         level2 = gt.difficulty[index['gt']] >= 2
         for level, curve in curves.items():

@@ -11,13 +11,12 @@
 Counts and percentages of the LEVEL_2 GT count (GT with > 0 points).
 """
 from dataclasses import dataclass
-from typing import Dict
+from typing import Dict, List
 from typing import Sequence as Seq
 
 import numpy as np
 
-from ...geometry import bev_iou
-from .detection import CLASSES, DEFAULT_CUTOFFS, DEFAULT_IOU, _group, accumulate, class_pairs
+from .detection import CLASSES, DEFAULT_CUTOFFS, DEFAULT_IOU, FramePairs, accumulate, class_pairs
 from .eval_set import EvalSet
 
 HTP_BEV_IOU = {'Car': 0.9, 'Pedestrian': 0.7, 'Cyclist': 0.7}
@@ -50,37 +49,32 @@ class InspectionResult:
         return 100.0 * self.h_tp / self.num_gt if self.num_gt else float('nan')
 
 
-def totally_missed(gt: EvalSet, pred: EvalSet, label: int,
+def totally_missed(frames: List[FramePairs], pred: EvalSet, num_gt: int,
                    max_predictions: int = T_FN_MAX_PREDICTIONS) -> int:
-    """Number of T-FN GT boxes of class ``label``."""
-    g = np.flatnonzero((gt.labels == label) & (gt.num_points != 0))
-    p = np.flatnonzero(pred.labels == label)
-    p_by = _group(pred.frame_id[p])
-    missed = 0
-    for f, gi in _group(gt.frame_id[g]).items():
-        pi = p_by.get(f)
-        if pi is None:
-            missed += len(gi)
-            continue
-        pi = p[pi]
-        if len(pi) > max_predictions:
-            pi = pi[np.argsort(-pred.scores[pi], kind='stable')[:max_predictions]]
-        overlap = bev_iou(gt.boxes[g[gi]], pred.boxes[pi]) > 0
-        missed += int((~overlap.any(axis=1)).sum())
-    return missed
+    """Number of T-FN GT boxes, from a class's :func:`class_pairs` frames (``num_gt`` = GT
+    of the class; GT in frames without predictions are all missed)."""
+    covered = 0
+    for fp in frames:
+        iou = fp.ioubev
+        if len(fp.pred) > max_predictions:
+            top = np.argsort(-pred.scores[fp.pred], kind='stable')[:max_predictions]
+            iou = iou[top]
+        covered += int((iou > 0).any(axis=0).sum())
+    return num_gt - covered
 
 
 def evaluate_inspection(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
                         thresholds: Dict[str, float] = None,
                         htp_iou: Dict[str, float] = None,
-                        cutoffs: np.ndarray = DEFAULT_CUTOFFS
-                        ) -> Dict[str, InspectionResult]:
-    """T-FN / H-FP / H-TP per class name (classes without GT are absent)."""
+                        cutoffs: np.ndarray = DEFAULT_CUTOFFS,
+                        pairs: Dict[int, tuple] = None) -> Dict[str, InspectionResult]:
+    """T-FN / H-FP / H-TP per class name (classes without GT are absent); ``pairs`` as in
+    :func:`~.detection.evaluate_detection`."""
     thresholds = dict(DEFAULT_IOU if thresholds is None else thresholds)
     htp_iou = dict(HTP_BEV_IOU if htp_iou is None else htp_iou)
     out = {}
     for label, name in enumerate(classes):
-        frames, index = class_pairs(gt, pred, label)
+        frames, index = pairs[label] if pairs else class_pairs(gt, pred, label)
         num_gt = len(index['gt'])
         if num_gt == 0:
             continue
@@ -88,6 +82,6 @@ def evaluate_inspection(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
         reach = np.flatnonzero(np.nan_to_num(curve.recall, nan=0.0) >= 0.5)
         k50 = int(reach.max()) if reach.size else 0
         htp = accumulate(frames, index, gt, pred, 'bev', htp_iou[name], cutoffs)[2]
-        out[name] = InspectionResult(num_gt, totally_missed(gt, pred, label),
+        out[name] = InspectionResult(num_gt, totally_missed(frames, pred, num_gt),
                                      int(curve.fp[k50]), int(htp.tp[0]), float(cutoffs[k50]))
     return out

@@ -60,6 +60,11 @@ def match_all_cutoffs(iou: np.ndarray, scores: np.ndarray, cutoffs: np.ndarray,
     if ip.size == 0:
         return CutoffMatches(empty, empty, np.zeros(0), empty, empty)
     n_in = cutoff_count(scores, cutoffs)
+    if valid.sum(axis=1).max() <= 1 and valid.sum(axis=0).max() <= 1:
+        # every admissible pair is its own component: matched whenever its prediction is in
+        return CutoffMatches(ip.astype(np.int64), ig.astype(np.int64),
+                             iou[ip, ig].astype(np.float64), np.zeros(ip.size, np.int64),
+                             n_in[ip].astype(np.int64))
     graph = coo_matrix((np.ones(ip.size), (ip, p + ig)), shape=(p + g, p + g))
     _, comp = connected_components(graph, directed=False)
     comp_p, comp_g = comp[:p], comp[p:]

@@ -5,7 +5,14 @@ from typing import Sequence as Seq
 
 import numpy as np
 
-from .detection import CLASSES, DEFAULT_IOU, STRICT_IOU, DetectionResult, evaluate_detection
+from .detection import (
+    CLASSES,
+    DEFAULT_IOU,
+    STRICT_IOU,
+    DetectionResult,
+    class_pairs,
+    evaluate_detection,
+)
 from .eval_set import EvalSet
 from .inspection import InspectionResult, evaluate_inspection
 from .mot import MOTResult, evaluate_mot
@@ -83,10 +90,11 @@ def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
     (``with_mot=None``: all ``≥ 0``) — MOT metrics."""
     if with_mot is None:
         with_mot = len(pred) > 0 and bool((pred.track_ids >= 0).all())
+    pairs = {label: class_pairs(gt, pred, label) for label in range(len(classes))}
     return EvaluationReport(
-        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes),
-        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes),
-        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes),
-        inspection=evaluate_inspection(gt, pred, classes),
+        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes, pairs=pairs),
+        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes, pairs=pairs),
+        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes, pairs=pairs),
+        inspection=evaluate_inspection(gt, pred, classes, pairs=pairs),
         mot=evaluate_mot(gt, pred, classes=classes) if with_mot else None,
         classes=tuple(classes))

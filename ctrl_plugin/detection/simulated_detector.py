@@ -1,0 +1,216 @@
+"""A calibrated error model that turns GT (+ points) into base detections.
+
+It stands in for a trained offline detector until one exists. Per GT box with ``n`` LiDAR
+points (all in the frame's ego frame):
+
+* **detection**: probability ``p_max · σ(k · (log(1+n) − log(1+n50)))`` (``p_zero`` for
+  empty boxes), so boxes with ≤ 5 points are mostly missed; per track, "blackouts" (missed for
+  3–10 consecutive frames) start with ``blackout_prob`` per frame.
+* **box error** = per-frame noise that shrinks with points (centre ``σ_c / √(1 + n/n_ref)``
+  plus a floor, relative size ``σ_s``, yaw ``σ_yaw``) **plus per-track errors that temporal
+  averaging cannot remove**: a persistent size scale, z offset and heading bias per track, and
+  an AR(1) drifting centre offset (box frame, coefficient ``drift_rho``). Heading flips by π
+  with ``flip_prob``.
+* **score** = ``σ(a · (IoU_true − 0.5) + b · log(1+n)/log(201) + c + ε)``: correlated with the
+  box's true quality; **class confusion** with ``confusion``; NMS-style **duplicates** (a
+  shifted copy with a lower score) with ``duplicate_prob``.
+* **false positives** on clutter: ``fp_per_frame`` (Poisson) boxes centred on points that are
+  above the ground and outside every GT box (walls, poles, vegetation), low scores mostly.
+
+Deterministic for a given ``seed`` and sequence name. Nothing here is used at inference
+of the later stages; it only writes detection files.
+"""
+import math
+import zlib
+from dataclasses import dataclass, field, replace
+from typing import Dict, Optional
+
+import numpy as np
+
+from ..geometry import iou_3d, points_in_boxes_index, wrap_yaw
+from ..structures import FrameDetections, Sequence, SequenceDetections
+
+
+@dataclass
+class ClassErrorModel:
+    """Error model of one class (metres, radians; see module docstring)."""
+
+    n50: float = 8.0
+    k: float = 2.2
+    p_max: float = 0.97
+    p_zero: float = 0.01
+    blackout_prob: float = 0.01
+    sigma_centre: float = 0.15
+    centre_floor: float = 0.03
+    n_ref: float = 60.0
+    sigma_size: float = 0.025
+    sigma_yaw: float = 0.05
+    flip_prob: float = 0.02
+    bias_size: float = 0.025
+    bias_z: float = 0.042
+    bias_yaw: float = 0.03
+    drift_sigma: float = 0.06
+    drift_rho: float = 0.92
+    confusion: float = 0.0
+    size_prior: tuple = (4.5, 1.9, 1.6)
+
+
+def _waymo_offline_models() -> Dict[int, ClassErrorModel]:
+    return {0: ClassErrorModel(),
+            1: ClassErrorModel(n50=10.0, sigma_centre=0.086, centre_floor=0.03, n_ref=30.0,
+                               sigma_size=0.025, sigma_yaw=0.15, flip_prob=0.04,
+                               bias_size=0.025, bias_z=0.028, bias_yaw=0.1, drift_sigma=0.028,
+                               confusion=0.04, size_prior=(0.8, 0.8, 1.75)),
+            2: ClassErrorModel(n50=10.0, sigma_centre=0.107, centre_floor=0.03, n_ref=30.0,
+                               sigma_size=0.025, sigma_yaw=0.12, flip_prob=0.05,
+                               bias_size=0.025, bias_z=0.035, bias_yaw=0.06, drift_sigma=0.04,
+                               confusion=0.06, size_prior=(1.8, 0.7, 1.7))}
+
+
+@dataclass
+class SimulatedDetectorConfig:
+    """All parameters. The default (``waymo_offline``) was tuned on the ``bench`` **train**
+    split (seeds 1–3; val seeds untouched) to vehicle L1 3D AP ≈ 0.79, in the range of an
+    offline detector on Waymo; the val numbers are reported by ``tools/evaluate.py``."""
+
+    classes: Dict[int, ClassErrorModel] = field(default_factory=_waymo_offline_models)
+    score_a: float = 6.0
+    score_b: float = 2.0
+    score_c: float = -0.8
+    score_noise: float = 0.5
+    duplicate_prob: float = 0.03
+    fp_per_frame: float = 4.0
+    fp_class_probs: tuple = (0.4, 0.4, 0.2)
+    fp_score_beta: tuple = (1.5, 5.0)
+    ground_clearance: float = 0.4
+
+
+PRESETS = {'waymo_offline': SimulatedDetectorConfig()}
+
+
+class SimulatedDetector:
+    """Simulated base detector (no registry needed; deterministic per seed and sequence).
+
+    Args:
+        config: error model (default: the ``waymo_offline`` preset).
+        seed: base random seed, combined with each sequence's name.
+    """
+
+    def __init__(self, *, config: Optional[SimulatedDetectorConfig] = None,
+                 seed: int = 0) -> None:
+        self.config = config or SimulatedDetectorConfig()
+        self.seed = int(seed)
+
+    def detect_sequence(self, seq: Sequence, load_points: bool = True) -> SequenceDetections:
+        """Detections of every frame of ``seq`` (which must carry GT); ego frames."""
+        cfg = self.config
+        rng = np.random.default_rng([self.seed, zlib.crc32(seq.name.encode())])
+        state: Dict[str, dict] = {}
+        frames = []
+        for i, frame in enumerate(seq.frames):
+            if frame.gt is None:
+                raise ValueError(f'sequence {seq.name!r}: frames[{i}] has no GT; the '
+                                 'simulated detector needs GT')
+            points = seq.load_points(i) if load_points else None
+            frames.append(self._frame(frame.gt, points, state, rng, cfg))
+        return SequenceDetections(seq.name, frames, dict(
+            detector='SimulatedDetector', seed=self.seed, classes=list(seq.classes)))
+
+    # ----------------------------------------------------------------------------------
+    def _track_state(self, tid: str, label: int, rng, state: dict) -> dict:
+        if tid not in state:
+            m = self.config.classes[label]
+            state[tid] = dict(scale=1.0 + rng.normal(0, m.bias_size, 3),
+                              dz=rng.normal(0, m.bias_z), dyaw=rng.normal(0, m.bias_yaw),
+                              drift=np.zeros(2), blackout=0)
+        return state[tid]
+
+    def _frame(self, gt, points, state, rng, cfg) -> FrameDetections:
+        kept = []  # (gt index, label, noisy box, points)
+        for j in range(len(gt)):
+            label = int(gt.labels[j])
+            m = cfg.classes[label]
+            st = self._track_state(str(gt.track_ids[j]), label, rng, state)
+            # the drift evolves every frame, seen or not
+            st['drift'] = m.drift_rho * st['drift'] + math.sqrt(1 - m.drift_rho ** 2) * \
+                rng.normal(0, m.drift_sigma, 2)
+            if st['blackout'] > 0:
+                st['blackout'] -= 1
+                continue
+            if rng.random() < m.blackout_prob:
+                st['blackout'] = int(rng.integers(3, 11))
+                continue
+            n = max(int(gt.num_lidar_pts[j]), 0)
+            p = m.p_zero if n == 0 else m.p_max / (1 + math.exp(
+                -m.k * (math.log1p(n) - math.log1p(m.n50))))
+            if rng.random() < p:
+                kept.append((j, label, self._noisy_box(gt.bboxes_3d[j], n, st, m, rng), n))
+        boxes, scores, labels = [], [], []
+        if kept:
+            noisy = np.array([k[2] for k in kept])
+            true_iou = iou_3d(noisy, gt.bboxes_3d[[k[0] for k in kept]], aligned=True)
+            for (_, label, box, n), q in zip(kept, true_iou):
+                score = 1 / (1 + math.exp(-(cfg.score_a * (float(q) - 0.5) + cfg.score_b
+                                            * math.log1p(n) / math.log(201) + cfg.score_c
+                                            + rng.normal(0, cfg.score_noise))))
+                if rng.random() < cfg.classes[label].confusion:
+                    label = int(rng.choice([c for c in (0, 1, 2) if c != label and c != 0]
+                                           or [label]))
+                boxes.append(box)
+                scores.append(score)
+                labels.append(label)
+                if rng.random() < cfg.duplicate_prob:
+                    dup = box.copy()
+                    ang = rng.uniform(0, 2 * math.pi)
+                    dup[:2] += rng.uniform(0.3, 0.8) * np.array([math.cos(ang), math.sin(ang)])
+                    boxes.append(dup)
+                    scores.append(score * rng.uniform(0.3, 0.7))
+                    labels.append(label)
+        if points is not None:
+            self._false_positives(gt, points, rng, cfg, boxes, scores, labels)
+        if not boxes:
+            return FrameDetections.empty()
+        return FrameDetections(np.array(boxes), np.array(scores), np.array(labels))
+
+    @staticmethod
+    def _noisy_box(gt_box, n, st, m, rng) -> np.ndarray:
+        box = gt_box.astype(np.float64).copy()
+        sigma = m.sigma_centre / math.sqrt(1 + n / m.n_ref) + m.centre_floor
+        local = st['drift'] + rng.normal(0, sigma, 2)
+        c, s = math.cos(box[6]), math.sin(box[6])
+        box[0] += c * local[0] - s * local[1]
+        box[1] += s * local[0] + c * local[1]
+        box[2] += st['dz'] + rng.normal(0, sigma * 0.4)
+        box[3:6] *= st['scale'] * (1 + rng.normal(0, m.sigma_size, 3))
+        box[3:6] = np.maximum(box[3:6], 0.2)
+        yaw_sigma = m.sigma_yaw / math.sqrt(1 + n / m.n_ref)
+        box[6] += st['dyaw'] + rng.normal(0, yaw_sigma)
+        if rng.random() < m.flip_prob:
+            box[6] += math.pi
+        box[6] = float(wrap_yaw(np.array(box[6])))
+        return box
+
+    @staticmethod
+    def _false_positives(gt, points, rng, cfg, boxes, scores, labels) -> None:
+        count = rng.poisson(cfg.fp_per_frame)
+        if count == 0:
+            return
+        ground = np.percentile(points[:, 2], 10)
+        high = points[points[:, 2] > ground + cfg.ground_clearance]
+        if len(high) == 0:
+            return
+        outside = high[points_in_boxes_index(high, gt.bboxes_3d) < 0] if len(gt) else high
+        if len(outside) == 0:
+            return
+        for p in outside[rng.choice(len(outside), size=min(count, len(outside)),
+                                    replace=False)]:
+            label = int(rng.choice(3, p=cfg.fp_class_probs))
+            size = np.array(cfg.classes[label].size_prior) * rng.uniform(0.85, 1.15, 3)
+            boxes.append(np.array([p[0], p[1], ground, *size, rng.uniform(-math.pi, math.pi)]))
+            scores.append(float(rng.beta(*cfg.fp_score_beta)))
+            labels.append(label)
+
+
+def with_overrides(config: SimulatedDetectorConfig, **kwargs) -> SimulatedDetectorConfig:
+    """A copy of ``config`` with top-level fields replaced."""
+    return replace(config, **kwargs)

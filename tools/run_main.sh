@@ -1,20 +1,34 @@
 #!/usr/bin/env bash
 # README command #1: set up the environment (idempotent) and run the main job on the embedded
-# default. For now (foundation stage) the largest real end-to-end job is: convert the real
-# PandaSet sequence into the project's format, read it back through the mmdet3d dataset, print
-# its statistics and draw BEV pictures. Later stages (tracking, refinement) extend this job.
+# default. Today's stages, end to end:
+#   1. real data: convert PandaSet seq 002 into the project's format, statistics, BEV pictures,
+#      and a pass through the mmdet3d dataset pipeline;
+#   2. the synthetic benchmark: generate (or reuse) the `bench` preset, simulate base
+#      detections on its val split and score them (Waymo-style AP/APH, T-FN/H-FP/H-TP).
+# Later stages (tracking, refinement) extend this job.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install.sh
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 PANDASET=${PANDASET:-../shared/data/pandaset_002}
 OUT=${OUT:-data/sequences}
+SYNTH=${SYNTH:-data/synthetic}
 WORK=${WORK:-work_dirs/main}
 PY=.venv/bin/python
-echo "[main] converting $PANDASET -> $OUT"
-$PY tools/convert_sequences.py pandaset "$PANDASET" --out "$OUT"
-echo "[main] statistics and BEV pictures -> $WORK"
-$PY tools/inspect_sequences.py "$OUT" --bev-dir "$WORK" --frames 0 38 75 --json "$WORK/statistics.json"
-echo "[main] mmdet3d dataset check (SequenceFrameDataset through the registry)"
-$PY tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py \
-  --data-root "$OUT"
+if [ -f "$PANDASET/poses.npz" ]; then
+  echo "[main] 1/2 converting $PANDASET -> $OUT"
+  $PY tools/convert_sequences.py pandaset "$PANDASET" --out "$OUT"
+  echo "[main] statistics and BEV pictures -> $WORK"
+  $PY tools/inspect_sequences.py "$OUT" --bev-dir "$WORK" --frames 0 38 75 \
+    --json "$WORK/statistics.json"
+  echo "[main] mmdet3d dataset check (SequenceFrameDataset through the registry)"
+  $PY tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py --data-root "$OUT"
+else
+  echo "[main] 1/2 skipped: no PandaSet sequence at $PANDASET (set PANDASET=...)"
+fi
+echo "[main] 2/2 synthetic benchmark -> $SYNTH/bench (cached after the first run)"
+$PY tools/synth.py --preset bench --out "$SYNTH" --workers 2
+echo "[main] simulated base detections on the val split -> $WORK/dets/val"
+$PY tools/simulate_detections.py "$SYNTH/bench/val" --out "$WORK/dets/val"
+$PY tools/evaluate.py --gt "$SYNTH/bench/val" --pred "$WORK/dets/val" \
+  --json "$WORK/dets/val_eval.json" --title "simulated base detections, synthetic bench val"

@@ -17,7 +17,7 @@ from .boxes import (
                     waymo_to_lidar,
                     wrap_yaw,
 )
-from .iou import IoUParts, bev_iou, iou_3d, iou_parts
+from .iou import IoUParts, bev_iou, giou_3d, iou_3d, iou_parts, near_pairs
 from .points_in_boxes import (
                     PointBoxPairs,
                     count_points_in_boxes,
@@ -42,7 +42,8 @@ from .transforms import (
 __all__ = [
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',
     'lidar_to_pandaset', 'lidar_to_waymo', 'pandaset_to_lidar', 'waymo_to_lidar', 'wrap_yaw',
-    'IoUParts', 'bev_iou', 'iou_3d', 'iou_parts', 'PointBoxPairs', 'point_box_pairs',
+    'IoUParts', 'bev_iou', 'giou_3d', 'iou_3d', 'iou_parts', 'near_pairs', 'PointBoxPairs',
+    'point_box_pairs',
     'count_points_in_boxes',
     'points_in_boxes_index', 'points_in_boxes_mask', 'check_pose', 'ego_to_world_boxes',
     'ego_to_world_points', 'invert_pose', 'pose_yaw', 'relative_pose', 'transform_boxes',

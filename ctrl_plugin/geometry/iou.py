@@ -9,6 +9,7 @@ device.
 """
 from typing import NamedTuple
 
+import numpy as np
 import torch
 
 from ._array import Array, check_boxes, like, to_tensor
@@ -98,3 +99,58 @@ def iou_3d(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> Array:
     parts = iou_parts(boxes_a, boxes_b, aligned)
     union = (parts.vol_a + parts.vol_b - parts.inter_3d).clamp(min=1e-8)
     return like((parts.inter_3d / union).clamp(0.0, 1.0), boxes_a)
+
+
+def giou_3d(boxes_a: Array, boxes_b: Array, max_distance: float = 10.0) -> Array:
+    """Pairwise generalised 3D IoU ``(N, M)`` in ``[-1, 1]``.
+
+    ``GIoU = IoU − (V_c − V_∪) / V_c`` with ``V_c`` = area of the convex hull of both boxes'
+    BEV corners × the joint height span. Pairs whose centres are farther apart than the sum
+    of their half diagonals plus ``max_distance`` metres get −1 without computation (their
+    GIoU is below −0.5 for any realistic box size). numpy in, numpy out (float32).
+    """
+    from scipy.spatial import ConvexHull
+
+    from .boxes import bev_corners
+    a = np.asarray(boxes_a, np.float64).reshape(-1, 7)
+    b = np.asarray(boxes_b, np.float64).reshape(-1, 7)
+    out = np.full((len(a), len(b)), -1.0, dtype=np.float32)
+    if len(a) == 0 or len(b) == 0:
+        return out
+    iou = iou_3d(a, b)
+    reach = 0.5 * (np.hypot(a[:, 3], a[:, 4])[:, None] + np.hypot(b[:, 3], b[:, 4])[None])
+    dist = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    ca, cb = bev_corners(a), bev_corners(b)
+    vol_a, vol_b = a[:, 3] * a[:, 4] * a[:, 5], b[:, 3] * b[:, 4] * b[:, 5]
+    for i, j in zip(*np.nonzero(dist < reach + max_distance)):
+        hull = ConvexHull(np.concatenate([ca[i], cb[j]])).volume  # 2-D: area
+        span = max(a[i, 2] + a[i, 5], b[j, 2] + b[j, 5]) - min(a[i, 2], b[j, 2])
+        v_c = hull * span
+        inter = iou[i, j] * (vol_a[i] + vol_b[j]) / (1.0 + iou[i, j])
+        union = vol_a[i] + vol_b[j] - inter
+        out[i, j] = iou[i, j] - (v_c - union) / max(v_c, 1e-9)
+    return out
+
+
+def near_pairs(xy_a: np.ndarray, radius_a: np.ndarray, xy_b: np.ndarray, radius_b: np.ndarray,
+               group_a: np.ndarray = None, group_b: np.ndarray = None):
+    """Index pairs ``(i, j)`` with ``‖xy_a[i] − xy_b[j]‖ < radius_a[i] + radius_b[j]`` (and,
+    if given, ``group_a[i] == group_b[j]``), found by a sorted sweep over x instead of a
+    dense distance matrix. numpy, ``(K,)`` int64 each, sorted by ``i``."""
+    xy_a, xy_b = np.asarray(xy_a, np.float64), np.asarray(xy_b, np.float64)
+    if len(xy_a) == 0 or len(xy_b) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.argsort(xy_b[:, 0], kind='stable')
+    xs = xy_b[order, 0]
+    reach = radius_a + radius_b.max()
+    lo = np.searchsorted(xs, xy_a[:, 0] - reach)
+    hi = np.searchsorted(xs, xy_a[:, 0] + reach, side='right')
+    counts = hi - lo
+    ia = np.repeat(np.arange(len(xy_a)), counts)
+    pos = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts) + lo[ia]
+    jb = order[pos]
+    d = xy_a[ia] - xy_b[jb]
+    keep = np.hypot(d[:, 0], d[:, 1]) < radius_a[ia] + radius_b[jb]
+    if group_a is not None:
+        keep &= np.asarray(group_a)[ia] == np.asarray(group_b)[jb]
+    return ia[keep].astype(np.int64), jb[keep].astype(np.int64)

@@ -48,9 +48,14 @@ class Track:
     boxes_world: np.ndarray
     scores: np.ndarray
     source: Optional[np.ndarray] = None
+    #: set False only by code that has validated the same arrays already (in bulk)
+    validate: bool = field(default=True, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.track_id = str(self.track_id)
+        if not self.validate:
+            self.label = int(self.label)
+            return
         where = f'track {self.track_id!r}'
         self.label = int(self.label)
         self.frame_idx = as_array(self.frame_idx, np.int64, f'{where}: frame_idx', 1)
@@ -73,6 +78,34 @@ class Track:
 
     def __len__(self) -> int:
         return int(self.frame_idx.shape[0])
+
+
+def tracks_from_columns(track_ids, labels, offsets: np.ndarray, frame_idx: np.ndarray,
+                        boxes_world: np.ndarray, scores: np.ndarray, source: np.ndarray,
+                        where: str = 'tracks') -> List[Track]:
+    """Tracks from packed columns (track ``k`` is rows ``offsets[k]:offsets[k+1]``), checking
+    every invariant of :class:`Track` once over all rows (vectorised) instead of per track."""
+    frame_idx = as_array(frame_idx, np.int64, f'{where}: frame_idx', 1)
+    boxes_world = check_boxes(boxes_world, f'{where}: boxes_world')
+    scores = check_finite(as_array(scores, np.float64, f'{where}: scores', 1),
+                          f'{where}: scores')
+    source = as_array(source, np.int8, f'{where}: source', 1)
+    n = len(frame_idx)
+    for name, arr in (('boxes_world', boxes_world), ('scores', scores), ('source', source)):
+        check_length(arr, n, f'{where}: {name}')
+    offsets = np.asarray(offsets, np.int64)
+    inner = np.ones(max(n - 1, 0), bool)
+    inner[offsets[1:-1][(offsets[1:-1] > 0) & (offsets[1:-1] < n)] - 1] = False
+    if n > 1 and (np.diff(frame_idx)[inner] <= 0).any():
+        raise ValueError(f'{where}: frame_idx must be strictly increasing within each track')
+    if n and frame_idx.min() < 0:
+        raise ValueError(f'{where}: frame_idx: negative frame index')
+    if not np.isin(source, [int(v) for v in TrackSource]).all():
+        raise ValueError(f'{where}: source: values must be in {[int(v) for v in TrackSource]}')
+    return [Track(str(track_ids[k]), int(labels[k]), frame_idx[offsets[k]:offsets[k + 1]],
+                  boxes_world[offsets[k]:offsets[k + 1]], scores[offsets[k]:offsets[k + 1]],
+                  source[offsets[k]:offsets[k + 1]], validate=False)
+            for k in range(len(offsets) - 1)]
 
 
 class FrameTracks(NamedTuple):

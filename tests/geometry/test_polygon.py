@@ -52,6 +52,7 @@ def test_near_identical_pairs_are_stable():
 
 
 def test_corners_ccw():
-    c = rect_corners(torch.tensor([[0.0, 0.0, 4.0, 2.0, 0.0]]))[0]
+    c = rect_corners(np.array([[0.0, 0.0, 4.0, 2.0, 0.0]]))[0]
+    c = torch.as_tensor(c)
     torch.testing.assert_close(c, torch.tensor([[2.0, 1.0], [-2.0, 1.0], [-2.0, -1.0],
                                                 [2.0, -1.0]], dtype=c.dtype))

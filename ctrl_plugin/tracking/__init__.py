@@ -1,0 +1,11 @@
+"""Bidirectional immortal tracking: motion model, association, tracker, hook."""
+from .association import Association, associate, nms_bev
+from .bidirectional_immortal_tracker import (
+                                             BidirectionalImmortalTracker,
+                                             FrameUpdate,
+                                             track_sequence,
+)
+from .motion_model import BatchedCVFilter, MotionModelConfig, make_filter
+
+__all__ = ['Association', 'associate', 'nms_bev', 'BidirectionalImmortalTracker', 'FrameUpdate',
+           'track_sequence', 'BatchedCVFilter', 'MotionModelConfig', 'make_filter']

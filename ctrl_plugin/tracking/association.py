@@ -1,0 +1,77 @@
+"""Data association of predicted track boxes with detections (pure functions).
+
+Shape shorthand: T tracks, D detections; boxes are world-frame LiDAR ``(·, 7)``.
+"""
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ..geometry import bev_iou, giou_3d, iou_3d
+
+
+class Association(NamedTuple):
+    """Result of :func:`associate` (int64 index arrays).
+
+    Attributes:
+        track_idx, det_idx: ``(K,)`` matched pairs.
+        affinity: ``(K,)`` IoU (or GIoU) of each pair.
+        unmatched_tracks: ``(T − K,)``; unmatched_dets: ``(D − K,)``.
+    """
+
+    track_idx: np.ndarray
+    det_idx: np.ndarray
+    affinity: np.ndarray
+    unmatched_tracks: np.ndarray
+    unmatched_dets: np.ndarray
+
+
+def affinity(track_boxes: np.ndarray, det_boxes: np.ndarray, metric: str = 'iou'
+             ) -> np.ndarray:
+    """``(T, D)`` float64 3D IoU (``'iou'``) or GIoU (``'giou'``) of world-frame boxes."""
+    if metric == 'iou':
+        return iou_3d(track_boxes, det_boxes).astype(np.float64)
+    if metric == 'giou':
+        return giou_3d(track_boxes, det_boxes).astype(np.float64)
+    raise ValueError(f"metric must be 'iou' or 'giou', got {metric!r}")
+
+
+def associate(track_boxes: np.ndarray, det_boxes: np.ndarray, threshold: float = 0.1,
+              metric: str = 'iou', aff: np.ndarray = None) -> Association:
+    """Hungarian matching maximising the summed affinity over pairs with affinity ≥
+    ``threshold`` (cost ``1 − affinity``); ``metric`` is ``'iou'`` (3D IoU) or ``'giou'``;
+    a precomputed ``(T, D)`` affinity ``aff`` may be passed instead of being computed."""
+    t, d = len(track_boxes), len(det_boxes)
+    empty = np.zeros(0, np.int64)
+    if t == 0 or d == 0:
+        return Association(empty, empty, np.zeros(0), np.arange(t), np.arange(d))
+    if aff is None:
+        aff = affinity(track_boxes, det_boxes, metric)
+    ok = aff >= threshold
+    if not ok.any():
+        return Association(empty, empty, np.zeros(0), np.arange(t), np.arange(d))
+    rows = np.flatnonzero(ok.any(axis=1))
+    cols = np.flatnonzero(ok.any(axis=0))
+    sub = aff[np.ix_(rows, cols)]
+    cost = np.where(sub >= threshold, 1.0 - sub, 1e6)
+    r, c = linear_sum_assignment(cost)
+    good = sub[r, c] >= threshold
+    ti, di = rows[r[good]], cols[c[good]]
+    free_t, free_d = np.ones(t, bool), np.ones(d, bool)
+    free_t[ti] = False
+    free_d[di] = False
+    return Association(ti.astype(np.int64), di.astype(np.int64), aff[ti, di],
+                       np.flatnonzero(free_t), np.flatnonzero(free_d))
+
+
+def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
+    """Greedy BEV-IoU NMS; returns the kept indices in descending score order."""
+    if len(boxes) == 0:
+        return np.zeros(0, np.int64)
+    order = np.argsort(-np.asarray(scores), kind='stable')
+    iou = bev_iou(boxes[order], boxes[order])
+    keep = np.ones(len(order), bool)
+    for i in range(len(order)):
+        if keep[i]:
+            keep[i + 1:] &= iou[i, i + 1:] <= iou_threshold
+    return order[keep]

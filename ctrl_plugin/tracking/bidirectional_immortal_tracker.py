@@ -1,0 +1,301 @@
+"""Bidirectional immortal tracking (CTRL §3.2 and appendix "Details of Bidirectional Tracking").
+
+Per sequence, frame by frame (world frame, boxes ``(x, y, z_bottom, l, w, h, yaw)``):
+
+1. **Forward immortal tracking**: every track's Kalman state is predicted to the frame (real
+   time gap); per class, predicted boxes and detections (``score ≥ score_threshold``, optional
+   BEV NMS) are matched by the Hungarian algorithm on 3D IoU (or GIoU), pairs below
+   ``match_threshold`` rejected. Matched tracks are updated; unmatched detections start tracks
+   (birth after one hit); unmatched tracks are **never deleted** — they keep being predicted.
+2. **Gap filling**: when a track is matched again after missing frames, the missing frames get
+   the motion model's prediction from the last observation (source ``FILLED``, score
+   ``last_score · fill_score_decay^k``, k = frames since that observation); the id is kept.
+3. **Forward extension** (``finalize``): after its last observation a track whose span (first
+   to last observation) exceeds ``long_track_frames`` is extended to the sequence end, others by
+   ``extend_frames`` (``EXTENDED_FORWARD``, score ``last_score · extend_score_decay^k``).
+4. **Backtracing**: a second Kalman filter runs backward in time over the track's observations,
+   from the last to the first, to estimate the state at the first observation; the track is
+   then extended into the past with the same long/short policy (``EXTENDED_BACKWARD``).
+
+Predicted boxes after the last observation that were never confirmed are discarded (the
+forward extension replaces them). Extensions never leave ``[0, num_frames)``.
+"""
+from typing import List, NamedTuple, Optional
+from typing import Sequence as Seq
+
+import numpy as np
+from mmdet3d.registry import TASK_UTILS
+
+from ..geometry import ego_to_world_boxes, iou_3d, near_pairs
+from ..structures import FrameDetections, TrackSet, TrackSource
+from ..structures.track import tracks_from_columns
+from .association import affinity, associate, nms_bev
+from .motion_model import BatchedCVFilter, MotionModelConfig, state_to_box
+
+
+class FrameUpdate(NamedTuple):
+    """What :meth:`BidirectionalImmortalTracker.update` did with one frame's detections.
+
+    Attributes:
+        track_ids: ``(D,)`` track id given to each input detection (``-1`` when dropped by
+            the score threshold or NMS).
+        new_tracks: number of tracks born in this frame.
+    """
+
+    track_ids: np.ndarray
+    new_tracks: int
+
+
+@TASK_UTILS.register_module()
+class BidirectionalImmortalTracker:
+    """Immortal Kalman tracking with gap filling, forward extension and backtracing.
+
+    Args:
+        num_classes: labels ``0 … num_classes − 1`` are tracked, each class separately.
+        match_threshold: minimum affinity of a match (3D IoU ≥ 0.1 by default; for GIoU the
+            official code uses −0.5).
+        match_metric: ``'iou'`` or ``'giou'``.
+        score_threshold: detections below it are ignored (paper: 0, keep all).
+        nms_iou: BEV NMS of each frame's detections per class, or None (paper: none).
+        fill_gaps: fill missed frames inside a track.
+        extend_forward, backtrace: forward extension; backward estimation + extension.
+        long_track_frames: tracks spanning more frames than this are extended to the sequence
+            bounds (paper: 100).
+        extend_frames: extension length of the other tracks, frames (paper: 20).
+        fill_score_decay, extend_score_decay: score factor per frame away from the nearest
+            observation, for filled and extended boxes.
+        motion: :class:`~.motion_model.MotionModelConfig` (P0, Q, R).
+    """
+
+    def __init__(self, *, num_classes: int = 3, match_threshold: float = 0.1,
+                 match_metric: str = 'iou', score_threshold: float = 0.0,
+                 nms_iou: Optional[float] = None, fill_gaps: bool = True,
+                 extend_forward: bool = True, backtrace: bool = True,
+                 long_track_frames: int = 100, extend_frames: int = 20,
+                 fill_score_decay: float = 0.9, extend_score_decay: float = 0.9,
+                 motion: Optional[dict] = None) -> None:
+        if match_metric not in ('iou', 'giou'):
+            raise ValueError(f"match_metric must be 'iou' or 'giou', got {match_metric!r}")
+        self.num_classes = num_classes
+        self.match_threshold = match_threshold
+        self.match_metric = match_metric
+        self.score_threshold = score_threshold
+        self.nms_iou = nms_iou
+        self.fill_gaps = fill_gaps
+        self.extend_forward = extend_forward
+        self.backtrace = backtrace
+        self.long_track_frames = long_track_frames
+        self.extend_frames = extend_frames
+        self.fill_score_decay = fill_score_decay
+        self.extend_score_decay = extend_score_decay
+        self.motion = MotionModelConfig(**(motion or {}))
+        self.reset()
+
+    # ------------------------------------------------------------------ public interface
+    def reset(self, sequence_name: str = 'sequence') -> None:
+        """Forget everything; the next :meth:`update` is frame 0 of ``sequence_name``."""
+        self.sequence_name = sequence_name
+        self.kf = BatchedCVFilter(self.motion)
+        self.timestamps: List[float] = []
+        self.labels = np.zeros(0, np.int64)
+        self.last_frame = np.zeros(0, np.int64)
+        self.last_score = np.zeros(0)
+        self.last_state = np.zeros((0, 10))
+        self.first_score = np.zeros(0)
+        # observations and fills, appended per frame: (rows, frames, boxes (·, 7), scores)
+        self._obs: List[tuple] = []
+        self._fills: List[tuple] = []
+
+    def update(self, frame_detections: FrameDetections, timestamp: float,
+               ego2world: np.ndarray) -> FrameUpdate:
+        """Track one frame. ``frame_detections`` are in the ego frame of ``ego2world``; the
+        input is not modified. Raises ``ValueError`` on a timestamp not after the previous."""
+        frame = len(self.timestamps)
+        timestamp = float(timestamp)
+        if not np.isfinite(timestamp):
+            raise ValueError(f'{self.sequence_name}: frame {frame}: timestamp is not finite')
+        if self.timestamps and timestamp <= self.timestamps[-1]:
+            raise ValueError(f'{self.sequence_name}: frame {frame}: timestamp {timestamp} is '
+                             f'not after the previous one ({self.timestamps[-1]}); frames '
+                             'must be given in time order')
+        boxes = frame_detections.bboxes_3d
+        if len(boxes) and not np.isfinite(boxes).all():
+            raise ValueError(f'{self.sequence_name}: frame {frame}: detection boxes contain '
+                             'NaN or inf')
+        dt = timestamp - self.timestamps[-1] if self.timestamps else 0.0
+        self.timestamps.append(timestamp)
+        if len(self.kf):
+            self.kf.predict(dt)
+        world = ego_to_world_boxes(boxes, ego2world) if len(boxes) else np.zeros((0, 7))
+        scores, labels = frame_detections.scores, frame_detections.labels
+        assigned = np.full(len(boxes), -1, np.int64)
+        predicted = self.kf.boxes()
+        aff_all = self._affinity(predicted, world, labels)
+        matched_rows, matched_dets, new_dets, new_labels = [], [], [], []
+        for c in range(self.num_classes):
+            det = np.flatnonzero((labels == c) & (scores >= self.score_threshold))
+            if self.nms_iou is not None and len(det):
+                det = det[nms_bev(world[det], scores[det], self.nms_iou)]
+            rows = np.flatnonzero(self.labels == c)
+            result = associate(predicted[rows], world[det], self.match_threshold,
+                               self.match_metric, aff_all[np.ix_(rows, det)])
+            matched_rows.append(rows[result.track_idx])
+            matched_dets.append(det[result.det_idx])
+            new_dets.append(det[result.unmatched_dets])
+            new_labels.append(np.full(len(result.unmatched_dets), c, np.int64))
+        rows = np.concatenate(matched_rows).astype(np.int64)
+        dets = np.concatenate(matched_dets).astype(np.int64)
+        self.kf.update(rows, world[dets])
+        self._fill_gaps(rows, frame)
+        new = np.concatenate(new_dets).astype(np.int64)
+        new_rows = self.kf.add(world[new]) if len(new) else np.zeros(0, np.int64)
+        if len(new):
+            self.labels = np.concatenate([self.labels, np.concatenate(new_labels)])
+            self.last_frame = np.concatenate([self.last_frame, np.full(len(new), -1)])
+            self.last_score = np.concatenate([self.last_score, np.zeros(len(new))])
+            self.last_state = np.concatenate([self.last_state, np.zeros((len(new), 10))])
+            self.first_score = np.concatenate([self.first_score, scores[new]])
+        all_rows = np.concatenate([rows, new_rows])
+        all_dets = np.concatenate([dets, new])
+        self._obs.append((all_rows, np.full(len(all_rows), frame), world[all_dets],
+                          scores[all_dets].astype(np.float64)))
+        self.last_frame[all_rows] = frame
+        self.last_score[all_rows] = scores[all_dets]
+        self.last_state[all_rows] = self.kf.x[all_rows]
+        assigned[all_dets] = all_rows
+        return FrameUpdate(assigned, int(len(new)))
+
+    def finalize(self, num_frames: Optional[int] = None) -> TrackSet:
+        """All tracks of the sequence as a :class:`TrackSet` (world frame); ``num_frames``
+        defaults to the number of updates."""
+        n = len(self.timestamps) if num_frames is None else int(num_frames)
+        if n < len(self.timestamps):
+            raise ValueError(f'num_frames {n} < frames tracked {len(self.timestamps)}')
+        stamps = np.asarray(self.timestamps, np.float64)
+        rows, frames, boxes, scores = self._concat(self._obs)
+        order = np.lexsort((frames, rows))
+        rows, frames, boxes, scores = rows[order], frames[order], boxes[order], scores[order]
+        num_tracks = len(self.labels)
+        starts = np.searchsorted(rows, np.arange(num_tracks))
+        ends = np.searchsorted(rows, np.arange(num_tracks), side='right')
+        first, last = frames[starts], frames[ends - 1]
+        parts = [(rows, frames, boxes, scores,
+                  np.full(len(rows), TrackSource.OBSERVED, np.int8))]
+        if self.fill_gaps and self._fills:
+            f_rows, f_frames, f_boxes, f_scores = self._concat(self._fills)
+            parts.append((f_rows, f_frames, f_boxes, f_scores,
+                          np.full(len(f_rows), TrackSource.FILLED, np.int8)))
+        span = last - first + 1
+        long = span > self.long_track_frames
+        if self.extend_forward:
+            count = np.where(long, n - 1 - last, np.minimum(self.extend_frames, n - 1 - last))
+            count = np.minimum(count, len(stamps) - 1 - last)
+            parts.append(self._extension(self.last_state, last, count, +1, stamps,
+                                         self.last_score, TrackSource.EXTENDED_FORWARD))
+        if self.backtrace and num_tracks:
+            first_state = self._backtrace(rows, frames, boxes, starts, ends, stamps)
+            count = np.where(long, first, np.minimum(self.extend_frames, first))
+            parts.append(self._extension(first_state, first, count, -1, stamps,
+                                         self.first_score, TrackSource.EXTENDED_BACKWARD))
+        cols = [np.concatenate([p[i] for p in parts]) for i in range(5)]
+        order = np.lexsort((cols[1], cols[0]))
+        cols = [c[order] for c in cols]
+        bounds = np.searchsorted(cols[0], np.arange(num_tracks + 1))
+        tracks = tracks_from_columns(np.arange(num_tracks), self.labels, bounds, *cols[1:],
+                                     where=f'{self.sequence_name}: tracks')
+        return TrackSet(self.sequence_name, tracks, n, dict(
+            tracker='BidirectionalImmortalTracker', fill_gaps=self.fill_gaps,
+            extend_forward=self.extend_forward, backtrace=self.backtrace,
+            long_track_frames=self.long_track_frames, extend_frames=self.extend_frames))
+
+    # ------------------------------------------------------------------ internals
+    def _affinity(self, predicted: np.ndarray, world: np.ndarray, labels: np.ndarray
+                  ) -> np.ndarray:
+        """``(T, D)`` affinity of predicted tracks and detections; only same-class pairs
+        that can overlap are computed (IoU), the rest is 0 (GIoU: dense, −1 far away)."""
+        aff = np.zeros((len(predicted), len(world)))
+        if not len(predicted) or not len(world):
+            return aff
+        if self.match_metric == 'giou':
+            return affinity(predicted, world, 'giou')
+        ia, jb = near_pairs(predicted[:, :2], 0.5 * np.hypot(predicted[:, 3], predicted[:, 4]),
+                            world[:, :2], 0.5 * np.hypot(world[:, 3], world[:, 4]),
+                            self.labels, labels)
+        if len(ia):
+            aff[ia, jb] = iou_3d(predicted[ia], world[jb], aligned=True)
+        return aff
+
+    @staticmethod
+    def _concat(chunks: List[tuple]) -> tuple:
+        if not chunks:
+            return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 7)),
+                    np.zeros(0))
+        return tuple(np.concatenate([c[i] for c in chunks]) for i in range(4))
+
+    def _fill_gaps(self, rows: np.ndarray, frame: int) -> None:
+        """Predicted boxes for the frames re-matched tracks missed (from each track's last
+        observation's state), all rows at once."""
+        last = self.last_frame[rows]
+        gap_rows = rows[(last >= 0) & (frame - last > 1)]
+        if not len(gap_rows):
+            return
+        anchor = self.last_frame[gap_rows]
+        count = frame - 1 - anchor
+        fills = self._extension(self.last_state[gap_rows], anchor, count, +1,
+                                np.asarray(self.timestamps), self.last_score[gap_rows],
+                                TrackSource.FILLED, self.fill_score_decay)
+        self._fills.append((gap_rows[fills[0]], fills[1], fills[2], fills[3]))
+
+    def _extension(self, states: np.ndarray, anchor: np.ndarray, count: np.ndarray,
+                   direction: int, stamps: np.ndarray, base_score: np.ndarray,
+                   source: TrackSource, decay: Optional[float] = None) -> tuple:
+        """Boxes of every track ``k`` predicted ``1 … count[k]`` frames from frame
+        ``anchor[k]`` (forward or backward); returns (k, frame, box, score, source) arrays."""
+        count = np.maximum(count, 0).astype(np.int64)
+        total = int(count.sum())
+        rows = np.repeat(np.arange(len(count)), count)
+        step = np.arange(total) - np.repeat(np.cumsum(count) - count, count) + 1
+        frames = anchor[rows] + direction * step
+        dts = stamps[frames] - stamps[anchor[rows]]
+        st = states[rows].copy()
+        st[:, :3] += dts[:, None] * st[:, 7:10]
+        return (rows, frames, state_to_box(st),
+                base_score[rows] * (self.extend_score_decay if decay is None else decay) ** step,
+                np.full(total, source, np.int8))
+
+    def _backtrace(self, rows, frames, boxes, starts, ends, stamps) -> np.ndarray:
+        """State at each track's first observation from a backward Kalman pass over its
+        observations (batched: step j handles every track's j-th-from-last observation)."""
+        lengths = ends - starts
+        kf = BatchedCVFilter(self.motion)
+        kf.add(boxes[ends - 1])
+        for j in range(1, int(lengths.max())):
+            live = np.flatnonzero(lengths > j)
+            cur, prev = ends[live] - 1 - j, ends[live] - j
+            kf.predict(stamps[frames[cur]] - stamps[frames[prev]], live)
+            kf.update(live, boxes[cur])
+        return kf.x.copy()
+
+
+def track_sequence(detections, timestamps: Seq[float], poses: Seq[np.ndarray],
+                   tracker: Optional[BidirectionalImmortalTracker] = None,
+                   sequence_name: Optional[str] = None) -> TrackSet:
+    """Track a whole sequence (pure function of its inputs).
+
+    Args:
+        detections: :class:`~ctrl_plugin.structures.SequenceDetections` or a list of
+            :class:`~ctrl_plugin.structures.FrameDetections`, one per frame (ego frames).
+        timestamps: ``(F,)`` seconds; poses: ``(F, 4, 4)`` ego → world.
+        tracker: a configured tracker (default settings otherwise); it is reset first.
+        sequence_name: name of the TrackSet (default: the detections' name).
+    """
+    frames = getattr(detections, 'frames', detections)
+    name = sequence_name or getattr(detections, 'sequence_name', 'sequence')
+    if not (len(frames) == len(timestamps) == len(poses)):
+        raise ValueError(f'{name}: {len(frames)} detection frames, {len(timestamps)} '
+                         f'timestamps and {len(poses)} poses must be equally many')
+    tracker = tracker or BidirectionalImmortalTracker()
+    tracker.reset(name)
+    for det, stamp, pose in zip(frames, timestamps, poses):
+        tracker.update(det, stamp, pose)
+    return tracker.finalize(len(frames))

@@ -8,11 +8,13 @@ from . import compat
 
 compat.apply_all()
 
-from . import data, evaluation, geometry, structures  # noqa: E402
+from . import data, detection, evaluation, geometry, structures, tracking  # noqa: E402
 from .datasets import SequenceFrameDataset  # noqa: E402
 from .evaluation import WaymoStyleMetric  # noqa: E402
+from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  # noqa: E402
 
 __version__ = '0.1.0'
 
-__all__ = ['compat', 'data', 'evaluation', 'geometry', 'structures', 'SequenceFrameDataset',
-           'WaymoStyleMetric', '__version__']
+__all__ = ['compat', 'data', 'detection', 'evaluation', 'geometry', 'structures', 'tracking',
+           'SequenceFrameDataset', 'WaymoStyleMetric', 'BidirectionalImmortalTracker',
+           'BidirectionalTrackingHook', '__version__']

@@ -5,7 +5,9 @@ from .bidirectional_immortal_tracker import (
                                              FrameUpdate,
                                              track_sequence,
 )
+from .bidirectional_tracking_hook import BidirectionalTrackingHook
 from .motion_model import BatchedCVFilter, MotionModelConfig, make_filter
 
 __all__ = ['Association', 'associate', 'nms_bev', 'BidirectionalImmortalTracker', 'FrameUpdate',
-           'track_sequence', 'BatchedCVFilter', 'MotionModelConfig', 'make_filter']
+           'track_sequence', 'BidirectionalTrackingHook', 'BatchedCVFilter', 'MotionModelConfig',
+           'make_filter']

@@ -64,6 +64,33 @@ def associate(track_boxes: np.ndarray, det_boxes: np.ndarray, threshold: float =
                        np.flatnonzero(free_t), np.flatnonzero(free_d))
 
 
+def associate_sparse(num_tracks: int, num_dets: int, track_idx: np.ndarray,
+                     det_idx: np.ndarray, aff: np.ndarray, threshold: float = 0.1
+                     ) -> Association:
+    """:func:`associate` from candidate pairs only (``track_idx``, ``det_idx``, ``aff``:
+    ``(K,)`` each; all other pairs have affinity 0 < threshold, i.e. cannot match)."""
+    ok = aff >= threshold
+    ti_all, dj_all, a_all = track_idx[ok], det_idx[ok], aff[ok]
+    empty = np.zeros(0, np.int64)
+    if ti_all.size == 0:
+        return Association(empty, empty, np.zeros(0), np.arange(num_tracks),
+                           np.arange(num_dets))
+    rows, r_inv = np.unique(ti_all, return_inverse=True)
+    cols, c_inv = np.unique(dj_all, return_inverse=True)
+    cost = np.full((len(rows), len(cols)), 1e6)
+    cost[r_inv, c_inv] = 1.0 - a_all
+    r, c = linear_sum_assignment(cost)
+    good = cost[r, c] < 1e6
+    ti, di = rows[r[good]], cols[c[good]]
+    sub_aff = np.zeros((len(rows), len(cols)))
+    sub_aff[r_inv, c_inv] = a_all
+    free_t, free_d = np.ones(num_tracks, bool), np.ones(num_dets, bool)
+    free_t[ti] = False
+    free_d[di] = False
+    return Association(ti.astype(np.int64), di.astype(np.int64), sub_aff[r[good], c[good]],
+                       np.flatnonzero(free_t), np.flatnonzero(free_d))
+
+
 def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
     """Greedy BEV-IoU NMS; returns the kept indices in descending score order."""
     if len(boxes) == 0:

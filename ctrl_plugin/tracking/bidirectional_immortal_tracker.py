@@ -29,7 +29,7 @@ from mmdet3d.registry import TASK_UTILS
 from ..geometry import ego_to_world_boxes, iou_3d, near_pairs
 from ..structures import FrameDetections, TrackSet, TrackSource
 from ..structures.track import tracks_from_columns
-from .association import affinity, associate, nms_bev
+from .association import affinity, associate, associate_sparse, nms_bev
 from .motion_model import BatchedCVFilter, MotionModelConfig, state_to_box
 
 
@@ -130,15 +130,19 @@ class BidirectionalImmortalTracker:
         scores, labels = frame_detections.scores, frame_detections.labels
         assigned = np.full(len(boxes), -1, np.int64)
         predicted = self.kf.boxes()
-        aff_all = self._affinity(predicted, world, labels)
+        keep = scores >= self.score_threshold
+        if self.nms_iou is not None and len(boxes):
+            nms_keep = np.zeros(len(boxes), bool)
+            for c in range(self.num_classes):
+                det = np.flatnonzero((labels == c) & keep)
+                nms_keep[det[nms_bev(world[det], scores[det], self.nms_iou)]] = True
+            keep &= nms_keep
+        pairs = self._candidates(predicted, world, labels, keep)
         matched_rows, matched_dets, new_dets, new_labels = [], [], [], []
         for c in range(self.num_classes):
-            det = np.flatnonzero((labels == c) & (scores >= self.score_threshold))
-            if self.nms_iou is not None and len(det):
-                det = det[nms_bev(world[det], scores[det], self.nms_iou)]
+            det = np.flatnonzero((labels == c) & keep)
             rows = np.flatnonzero(self.labels == c)
-            result = associate(predicted[rows], world[det], self.match_threshold,
-                               self.match_metric, aff_all[np.ix_(rows, det)])
+            result = self._associate_class(c, rows, det, pairs, predicted, world)
             matched_rows.append(rows[result.track_idx])
             matched_dets.append(det[result.det_idx])
             new_dets.append(det[result.unmatched_dets])
@@ -209,21 +213,38 @@ class BidirectionalImmortalTracker:
             long_track_frames=self.long_track_frames, extend_frames=self.extend_frames))
 
     # ------------------------------------------------------------------ internals
-    def _affinity(self, predicted: np.ndarray, world: np.ndarray, labels: np.ndarray
-                  ) -> np.ndarray:
-        """``(T, D)`` affinity of predicted tracks and detections; only same-class pairs
-        that can overlap are computed (IoU), the rest is 0 (GIoU: dense, −1 far away)."""
-        aff = np.zeros((len(predicted), len(world)))
-        if not len(predicted) or not len(world):
-            return aff
+    def _candidates(self, predicted: np.ndarray, world: np.ndarray, labels: np.ndarray,
+                    keep: np.ndarray) -> tuple:
+        """Same-class (track, detection) pairs that can overlap, with their 3D IoU; for GIoU
+        the dense matrix."""
+        if not len(predicted) or not keep.any():
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
         if self.match_metric == 'giou':
             return affinity(predicted, world, 'giou')
+        det_label = np.where(keep, labels, -1)  # dropped detections match no class
         ia, jb = near_pairs(predicted[:, :2], 0.5 * np.hypot(predicted[:, 3], predicted[:, 4]),
                             world[:, :2], 0.5 * np.hypot(world[:, 3], world[:, 4]),
-                            self.labels, labels)
-        if len(ia):
-            aff[ia, jb] = iou_3d(predicted[ia], world[jb], aligned=True)
-        return aff
+                            self.labels, det_label)
+        aff = iou_3d(predicted[ia], world[jb], aligned=True).astype(np.float64) if len(
+            ia) else np.zeros(0)
+        return ia, jb, aff
+
+    def _associate_class(self, c, rows, det, pairs, predicted, world):
+        """Hungarian matching of class ``c``'s tracks ``rows`` with detections ``det``."""
+        if self.match_metric == 'giou':
+            return associate(predicted[rows], world[det], self.match_threshold, 'giou',
+                             pairs[np.ix_(rows, det)])
+        ia, jb, aff = pairs
+        sel = self.labels[ia] == c
+        # global indices → positions within rows / det
+        row_pos = np.full(len(self.labels), -1)
+        row_pos[rows] = np.arange(len(rows))
+        det_pos = np.full(len(world), -1)
+        det_pos[det] = np.arange(len(det))
+        ti, dj = row_pos[ia[sel]], det_pos[jb[sel]]
+        ok = (ti >= 0) & (dj >= 0)
+        return associate_sparse(len(rows), len(det), ti[ok], dj[ok], aff[sel][ok],
+                                self.match_threshold)
 
     @staticmethod
     def _concat(chunks: List[tuple]) -> tuple:

@@ -152,7 +152,8 @@ class BatchedCVFilter:
         x, p = self.x[rows].copy(), self.P[rows]
         x[:, 3] = align_heading(x[:, 3], z[:, 3])
         s = p[:, :DIM_Z, :DIM_Z] + np.eye(DIM_Z) * self.cfg.r
-        k = p[:, :, :DIM_Z] @ np.linalg.inv(s)
+        # K = P Hᵀ S⁻¹ = (S⁻¹ H P)ᵀ, P and S symmetric: one batched solve
+        k = np.linalg.solve(s, p[:, :DIM_Z, :]).transpose(0, 2, 1)
         y = z - x[:, :DIM_Z]
         x = x + np.einsum('tij,tj->ti', k, y)
         # P − K H P (equal to filterpy's Joseph form for the optimal gain, to rounding)

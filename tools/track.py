@@ -1,0 +1,104 @@
+"""Track base detections of many sequences: one TrackSet ``.npz`` per sequence.
+
+Examples::
+
+    python tools/track.py work_dirs/dets/val --seq-root data/synthetic/bench/val \
+        --out work_dirs/tracks/val
+    torchrun --nproc_per_node 2 tools/track.py DETS --seq-root SEQS --out OUT \
+        --launcher pytorch          # sequences sharded by rank
+
+``DETECTIONS`` is a directory of ``<sequence>.npz`` detection files; timestamps and poses come
+from the sequences in ``--seq-root``. Sequences whose output already exists are skipped
+(resumable; ``--overwrite`` redoes them). Each sequence is tracked in a worker process with
+one thread (``--workers``); a progress bar counts sequences.
+"""
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+from mmengine.utils import ProgressBar
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """Command-line arguments."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('detections', help='directory of <sequence>.npz detections')
+    parser.add_argument('--seq-root', required=True, help='directory of the sequences')
+    parser.add_argument('--out', required=True)
+    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--overwrite', action='store_true')
+    parser.add_argument('--no-fill', action='store_true', help='do not fill gaps')
+    parser.add_argument('--no-extend', action='store_true', help='no forward extension')
+    parser.add_argument('--no-backtrace', action='store_true', help='no backward pass')
+    parser.add_argument('--launcher', choices=['none', 'pytorch', 'slurm'], default='none')
+    return parser.parse_args(argv)
+
+
+def tracker_cfg(args) -> dict:
+    """Tracker config dict from the flags."""
+    return dict(type='BidirectionalImmortalTracker', fill_gaps=not args.no_fill,
+                extend_forward=not args.no_extend, backtrace=not args.no_backtrace)
+
+
+def track_one(job) -> str:
+    """Track one sequence in this process (one thread); returns the written path."""
+    import torch
+    torch.set_num_threads(1)
+    from mmdet3d.registry import TASK_UTILS
+
+    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.structures import SequenceDetections
+    from ctrl_plugin.tracking import track_sequence
+    det_path, seq_dir, out_path, cfg = job
+    seq = read_sequence(seq_dir)
+    det = SequenceDetections.load(det_path)
+    if len(det) != len(seq):
+        raise ValueError(f'{det_path}: {len(det)} frames, sequence {seq_dir} has {len(seq)}')
+    track_sequence(det, seq.timestamps, seq.poses, TASK_UTILS.build(cfg), seq.name).save(
+        out_path)
+    return out_path
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    args = parse_args(argv)
+    os.environ.setdefault('OMP_NUM_THREADS', '1')
+    from mmengine.dist import get_dist_info, init_dist
+
+    import ctrl_plugin  # noqa: F401  (registers the tracker)
+    if args.launcher != 'none':
+        init_dist(args.launcher)
+    rank, world = get_dist_info()
+    names = sorted(f[:-4] for f in os.listdir(args.detections) if f.endswith('.npz'))
+    if not names:
+        raise SystemExit(f'{args.detections}: no .npz detection files')
+    os.makedirs(args.out, exist_ok=True)
+    jobs = []
+    for name in names[rank::world]:
+        out_path = os.path.join(args.out, f'{name}.npz')
+        if os.path.isfile(out_path) and not args.overwrite:
+            continue
+        seq_dir = os.path.join(args.seq_root, name)
+        if not os.path.isdir(seq_dir):
+            raise FileNotFoundError(f'--seq-root {args.seq_root}: no sequence {name!r} for '
+                                    f'{args.detections}/{name}.npz')
+        jobs.append((os.path.join(args.detections, f'{name}.npz'), seq_dir, out_path,
+                     tracker_cfg(args)))
+    print(f'rank {rank}/{world}: {len(jobs)} sequence(s) to track '
+          f'({len(names[rank::world]) - len(jobs)} already done)')
+    bar = ProgressBar(len(jobs))
+    if args.workers <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            track_one(job)
+            bar.update()
+    else:
+        with ProcessPoolExecutor(args.workers) as pool:
+            for _ in pool.map(track_one, jobs):
+                bar.update()
+    print()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

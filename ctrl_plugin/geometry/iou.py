@@ -19,7 +19,8 @@ _MIN_SIZE = 1e-4  # metres; guards the kernel against zero-area boxes
 
 
 class IoUParts(NamedTuple):
-    """Intersection pieces of two box sets (all float32 tensors).
+    """Intersection pieces of two box sets (float64 numpy arrays for numpy input, float32
+    tensors for tensor input).
 
     Attributes:
         inter_bev: BEV intersection area, square metres, ``(N, M)`` or ``(N,)`` if aligned.
@@ -60,15 +61,21 @@ def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts
     """Intersection areas/volumes of ``boxes_a (N, 7)`` and ``boxes_b (M, 7)``.
 
     With ``aligned=True``, ``N == M`` and row ``i`` is compared with row ``i`` only.
-    Numpy input is computed on CPU; tensors on their own device.
+    numpy in → numpy (float64) out, computed on CPU; tensors → float32 tensors on their
+    own device.
     """
     check_boxes(boxes_a, 'boxes_a')
     check_boxes(boxes_b, 'boxes_b')
+    if aligned and boxes_a.shape[0] != boxes_b.shape[0]:
+        raise ValueError(f'aligned IoU needs equal counts, got {boxes_a.shape[0]} and '
+                         f'{boxes_b.shape[0]}')
+    if isinstance(boxes_a, np.ndarray) and isinstance(boxes_b, np.ndarray):
+        return _iou_parts_numpy(np.asarray(boxes_a, np.float64).reshape(-1, boxes_a.shape[-1]),
+                                np.asarray(boxes_b, np.float64).reshape(-1, boxes_b.shape[-1]),
+                                aligned)
     a = to_tensor(boxes_a).reshape(-1, boxes_a.shape[-1])[:, :7]
     b = to_tensor(boxes_b).reshape(-1, boxes_b.shape[-1])[:, :7]
     b = b.to(a.device)
-    if aligned and a.shape[0] != b.shape[0]:
-        raise ValueError(f'aligned IoU needs equal counts, got {a.shape[0]} and {b.shape[0]}')
     area_a = a[:, 3].clamp(min=_MIN_SIZE) * a[:, 4].clamp(min=_MIN_SIZE)
     area_b = b[:, 3].clamp(min=_MIN_SIZE) * b[:, 4].clamp(min=_MIN_SIZE)
     vol_a, vol_b = area_a * a[:, 5], area_b * b[:, 5]
@@ -87,18 +94,52 @@ def iou_parts(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> IoUParts
     return IoUParts(inter_bev, inter_3d, area_a, area_b, vol_a, vol_b)
 
 
+def _iou_parts_numpy(a: np.ndarray, b: np.ndarray, aligned: bool) -> IoUParts:
+    """:func:`iou_parts` for float64 numpy boxes (no torch round trip)."""
+    a, b = a[:, :7], b[:, :7]
+    area_a = np.maximum(a[:, 3], _MIN_SIZE) * np.maximum(a[:, 4], _MIN_SIZE)
+    area_b = np.maximum(b[:, 3], _MIN_SIZE) * np.maximum(b[:, 4], _MIN_SIZE)
+    vol_a, vol_b = area_a * a[:, 5], area_b * b[:, 5]
+    cols = [0, 1, 3, 4, 6]
+    if aligned:
+        inter = rect_intersection_area(a[:, cols], b[:, cols]) if len(a) else np.zeros(0)
+        overlap_h = np.minimum(a[:, 2] + a[:, 5], b[:, 2] + b[:, 5]) - np.maximum(a[:, 2],
+                                                                                   b[:, 2])
+        return IoUParts(inter, inter * np.maximum(overlap_h, 0.0), area_a, area_b, vol_a, vol_b)
+    inter = np.zeros((len(a), len(b)))
+    inter3 = np.zeros((len(a), len(b)))
+    ia, jb = near_pairs(a[:, :2], 0.5 * np.hypot(a[:, 3], a[:, 4]), b[:, :2],
+                        0.5 * np.hypot(b[:, 3], b[:, 4]))
+    if len(ia):
+        pa, pb = a[ia], b[jb]
+        vals = rect_intersection_area(pa[:, cols], pb[:, cols])
+        overlap_h = np.minimum(pa[:, 2] + pa[:, 5], pb[:, 2] + pb[:, 5]) - np.maximum(
+            pa[:, 2], pb[:, 2])
+        inter[ia, jb] = vals
+        inter3[ia, jb] = vals * np.maximum(overlap_h, 0.0)
+    return IoUParts(inter, inter3, area_a[:, None], area_b[None], vol_a[:, None], vol_b[None])
+
+
 def bev_iou(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> Array:
-    """BEV IoU: ``(N, M)`` pairwise, or ``(N,)`` with ``aligned=True``, values in [0, 1]."""
+    """BEV IoU: ``(N, M)`` pairwise, or ``(N,)`` with ``aligned=True``, values in [0, 1]
+    (float32; numpy in → numpy out, tensors → tensors)."""
     parts = iou_parts(boxes_a, boxes_b, aligned)
-    union = (parts.area_a + parts.area_b - parts.inter_bev).clamp(min=1e-8)
-    return like((parts.inter_bev / union).clamp(0.0, 1.0), boxes_a)
+    return _ratio(parts.inter_bev, parts.area_a + parts.area_b, boxes_a)
 
 
 def iou_3d(boxes_a: Array, boxes_b: Array, aligned: bool = False) -> Array:
-    """3D IoU: ``(N, M)`` pairwise, or ``(N,)`` with ``aligned=True``, values in [0, 1]."""
+    """3D IoU: ``(N, M)`` pairwise, or ``(N,)`` with ``aligned=True``, values in [0, 1]
+    (float32; numpy in → numpy out, tensors → tensors)."""
     parts = iou_parts(boxes_a, boxes_b, aligned)
-    union = (parts.vol_a + parts.vol_b - parts.inter_3d).clamp(min=1e-8)
-    return like((parts.inter_3d / union).clamp(0.0, 1.0), boxes_a)
+    return _ratio(parts.inter_3d, parts.vol_a + parts.vol_b, boxes_a)
+
+
+def _ratio(inter, total, reference) -> Array:
+    """``inter / (total − inter)`` clipped to [0, 1], float32, as ``reference``'s kind."""
+    if isinstance(inter, np.ndarray):
+        out = inter / np.maximum(total - inter, 1e-8)
+        return np.clip(out, 0.0, 1.0).astype(np.float32)
+    return like((inter / (total - inter).clamp(min=1e-8)).clamp(0.0, 1.0), reference)
 
 
 def giou_3d(boxes_a: Array, boxes_b: Array, max_distance: float = 10.0) -> Array:

@@ -4,10 +4,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import torch
-from mmengine.structures import InstanceData
-
 from mmdet3d.registry import HOOKS
 from mmdet3d.structures import Det3DDataSample, LiDARInstance3DBoxes
+from mmengine.structures import InstanceData
+
 from ctrl_plugin.data import write_sequence
 from ctrl_plugin.detection import SimulatedDetector
 from ctrl_plugin.structures import TrackSet

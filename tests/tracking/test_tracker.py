@@ -2,8 +2,8 @@ import math
 
 import numpy as np
 import pytest
-
 from mmdet3d.registry import TASK_UTILS
+
 from ctrl_plugin.geometry import yaw_pose
 from ctrl_plugin.structures import FrameDetections, TrackSource
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence

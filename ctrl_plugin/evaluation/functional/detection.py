@@ -173,10 +173,9 @@ def class_pairs(gt: EvalSet, pred: EvalSet, label: int) -> Tuple[List[FramePairs
     if blocks:
         cp, cg = np.concatenate(cand_p), np.concatenate(cand_g)
         parts = iou_parts(pred.boxes[cp], gt.boxes[cg], aligned=True)
-        inter_b = parts.inter_bev.numpy().astype(np.float64)
-        inter_3 = parts.inter_3d.numpy().astype(np.float64)
-        iou_b = inter_b / np.maximum((parts.area_a + parts.area_b).numpy() - inter_b, 1e-8)
-        iou_3 = inter_3 / np.maximum((parts.vol_a + parts.vol_b).numpy() - inter_3, 1e-8)
+        inter_b, inter_3 = parts.inter_bev, parts.inter_3d
+        iou_b = inter_b / np.maximum(parts.area_a + parts.area_b - inter_b, 1e-8)
+        iou_3 = inter_3 / np.maximum(parts.vol_a + parts.vol_b - inter_3, 1e-8)
         start = 0
         for pp, gg, ii, jj in blocks:
             end = start + len(ii)

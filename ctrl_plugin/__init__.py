@@ -8,13 +8,22 @@ from . import compat
 
 compat.apply_all()
 
-from . import data, detection, evaluation, geometry, structures, tracking  # noqa: E402
-from .datasets import SequenceFrameDataset  # noqa: E402
+from . import (  # noqa: E402
+           data,
+           detection,
+           evaluation,
+           geometry,
+           models,
+           structures,
+           trackdata,
+           tracking,  # noqa: E402
+)
+from .datasets import SequenceFrameDataset, TrackDataset  # noqa: E402
 from .evaluation import WaymoStyleMetric  # noqa: E402
 from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  # noqa: E402
 
 __version__ = '0.1.0'
 
-__all__ = ['compat', 'data', 'detection', 'evaluation', 'geometry', 'structures', 'tracking',
-           'SequenceFrameDataset', 'WaymoStyleMetric', 'BidirectionalImmortalTracker',
-           'BidirectionalTrackingHook', '__version__']
+__all__ = ['compat', 'data', 'detection', 'evaluation', 'geometry', 'models', 'structures',
+           'trackdata', 'tracking', 'SequenceFrameDataset', 'TrackDataset', 'WaymoStyleMetric',
+           'BidirectionalImmortalTracker', 'BidirectionalTrackingHook', '__version__']

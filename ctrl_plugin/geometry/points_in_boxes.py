@@ -6,10 +6,11 @@ coordinates in the box frame satisfy ``|x| < l/2``, ``|y| < w/2`` and
 ``z_bottom ≤ z ≤ z_bottom + h`` — the semantics of mmcv's ``points_in_boxes_cpu`` /
 ``points_in_boxes_all`` kernels, which the tests use as the reference.
 
-Algorithm (plain torch, so the same code runs on CPU and CUDA): sort the points by x once;
-for each box, ``searchsorted`` gives the slab of points whose x is within the box's
-circumscribed radius; the exact box-frame test runs on those candidate pairs only. A frame of
-110k points × 150 boxes costs a few tens of milliseconds instead of a dense N × M test.
+Algorithm (plain torch, so the same code runs on CPU and CUDA): the points are sorted once
+by a square grid cell (half the largest box radius, order ``cell_y, cell_x``); each box then
+covers at most five runs of consecutive points (one per row of cells), found with
+``searchsorted``; the exact box-frame test runs on those candidate pairs only. A frame of 110k
+points × 150 boxes costs a few tens of milliseconds instead of a dense N × M test.
 :func:`point_box_pairs` is the sparse core; the mask, index and count functions derive from it.
 """
 from typing import NamedTuple
@@ -44,33 +45,49 @@ def _pairs_tensor(xyz: torch.Tensor, boxes: torch.Tensor) -> PointBoxPairs:
     """Containment pairs for float32 ``xyz (N, 3)`` and ``boxes (M, 7)`` on one device."""
     device = xyz.device
     empty = torch.zeros(0, dtype=torch.int64, device=device)
-    if xyz.shape[0] == 0 or boxes.shape[0] == 0:
+    n = xyz.shape[0]
+    if n == 0 or boxes.shape[0] == 0:
         return PointBoxPairs(empty, empty.clone())
-    order = torch.argsort(xyz[:, 0])
-    xs = xyz[order, 0].contiguous()
     radius = 0.5 * torch.hypot(boxes[:, 3], boxes[:, 4])
-    lo = torch.searchsorted(xs, (boxes[:, 0] - radius).contiguous())
-    hi = torch.searchsorted(xs, (boxes[:, 0] + radius).contiguous(), right=True)
-    counts = (hi - lo).clamp(min=0)
+    # square cells of half the largest box radius: a box covers ≤ 5 × 5 cells, and in the
+    # order (cell_y, cell_x) each covered row of cells is one contiguous run of points
+    n_rows = 5
+    cell = float(radius.max().clamp(min=0.25)) / 2
+    origin = torch.minimum(xyz[:, :2].min(0).values, (boxes[:, :2] - radius[:, None]).min(0)
+                           .values) - cell
+    cxy = torch.floor((xyz[:, :2] - origin) / cell).long()
+    width = int(cxy[:, 0].max()) + n_rows
+    key = cxy[:, 1] * width + cxy[:, 0]
+    order = torch.argsort(key)
+    skey = key[order].contiguous()
+    lo_c = torch.floor((boxes[:, :2] - radius[:, None] - origin) / cell).long()
+    hi_c = torch.floor((boxes[:, :2] + radius[:, None] - origin) / cell).long()
+    rows = torch.arange(n_rows, device=device)
+    row_y = lo_c[:, 1:2] + rows[None]                             # (M, 3)
+    valid = row_y <= hi_c[:, 1:2]
+    lo = torch.searchsorted(skey, (row_y * width + lo_c[:, 0:1]).contiguous())
+    hi = torch.searchsorted(skey, (row_y * width + hi_c[:, 0:1]).contiguous(), right=True)
+    counts = torch.where(valid, (hi - lo).clamp(min=0), torch.zeros_like(lo)).reshape(-1)
     total = int(counts.sum())
     if total == 0:
         return PointBoxPairs(empty, empty.clone())
-    box_idx = torch.repeat_interleave(torch.arange(boxes.shape[0], device=device), counts)
+    seg = torch.repeat_interleave(torch.arange(counts.numel(), device=device), counts)
     starts = torch.cumsum(counts, 0) - counts
-    pos = torch.arange(total, device=device) - starts[box_idx] + lo[box_idx]
+    pos = torch.arange(total, device=device) - starts[seg] + lo.reshape(-1)[seg]
+    box_idx = seg // n_rows
     point_idx = order[pos]
     b = boxes[box_idx]
     p = xyz[point_idx]
+    cos_b, sin_b = torch.cos(boxes[:, 6]), torch.sin(boxes[:, 6])
+    cos, sin = cos_b[box_idx], sin_b[box_idx]
     dx, dy = p[:, 0] - b[:, 0], p[:, 1] - b[:, 1]
-    cos, sin = torch.cos(b[:, 6]), torch.sin(b[:, 6])
     local_x = dx * cos + dy * sin
     local_y = -dx * sin + dy * cos
     inside = ((local_x.abs() < b[:, 3] / 2) & (local_y.abs() < b[:, 4] / 2)
               & ((p[:, 2] - (b[:, 2] + b[:, 5] / 2)).abs() <= b[:, 5] / 2))
     point_idx, box_idx = point_idx[inside], box_idx[inside]
-    # sort by (box, point) so results do not depend on the x-sort order
-    key = box_idx * xyz.shape[0] + point_idx
-    sort = torch.argsort(key)
+    # sort by (box, point) so results do not depend on the grid order
+    sort = torch.argsort(box_idx * n + point_idx)
     return PointBoxPairs(point_idx[sort], box_idx[sort])
 
 

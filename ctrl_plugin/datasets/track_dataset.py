@@ -1,0 +1,126 @@
+"""TrackDataset: one item is one whole track (MIMO sample) from a track database manifest.
+
+The manifest (written by ``tools/create_track_data.py``) is a JSON file
+``{"split": ..., "sequences": [{"name": ..., "file": "<seq>.npz", "tracks": T}, ...],
+"meta": {...}}``; files are relative to the manifest's directory. An item (before the
+pipeline) is a dict, everything in the track's reference pose (ego frame of its first frame):
+
+==================  ==========================================================================
+``points``          ``(P, C)`` float32: point columns + ``time_enc`` (last, 0.01 × frame_idx)
+``point_frame``     ``(P,)`` int frame index of each point
+``proposals``       ``(F, 7)`` LiDAR boxes, ``proposal_frame (F,)``, ``proposal_scores (F,)``,
+                    ``proposal_source (F,)``
+``label``           class index; ``track_id``, ``sequence_name``, ``ref_pose (4, 4)``
+``gt_boxes`` …      (training) ``gt_boxes (G, 7)``, ``gt_frame``, ``gt_labels``, ``gt_track``
+==================  ==========================================================================
+"""
+import json
+import os
+from collections import OrderedDict
+from typing import Dict, List, Optional
+from typing import Sequence as Seq
+
+import numpy as np
+from mmdet3d.registry import DATASETS
+from mmengine.dataset import BaseDataset
+from mmengine.registry import DefaultScope
+
+from ..trackdata import TrackDatabase
+
+CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+
+
+@DATASETS.register_module()
+class TrackDataset(BaseDataset):
+    """Tracks of a track-database manifest as samples.
+
+    Args:
+        ann_file: the manifest JSON (absolute, or relative to ``data_root``).
+        pipeline: transforms (``TRANSFORMS``).
+        data_root: prefix of ``ann_file``.
+        classes: class names to keep (default all three).
+        test_mode: no GT needed (GT arrays are not attached even when present).
+        max_length: split tracks longer than this many proposals into pieces (None: whole
+            tracks, the paper's default).
+        repeat_factors: ``{class name: k}`` repeat tracks of a class k times (paper:
+            ``{'Cyclist': 10}``), training only.
+        skip_empty: drop tracks without any point.
+        cache_size: open database files kept in memory per worker.
+    """
+
+    METAINFO = dict(classes=CLASSES)
+
+    def __init__(self, *, ann_file: str, pipeline: Optional[list] = None,
+                 data_root: str = '', classes: Seq[str] = CLASSES, test_mode: bool = False,
+                 max_length: Optional[int] = None,
+                 repeat_factors: Optional[Dict[str, int]] = None, skip_empty: bool = False,
+                 cache_size: int = 4, **kwargs) -> None:
+        self.keep_classes = [CLASSES.index(c) for c in classes]
+        self.max_length = max_length
+        self.repeat_factors = dict(repeat_factors or {})
+        self.skip_empty = skip_empty
+        self.cache_size = cache_size
+        self._cache: 'OrderedDict[str, TrackDatabase]' = OrderedDict()
+        scope = None if DefaultScope.get_current_instance() else 'mmdet3d'
+        with DefaultScope.overwrite_default_scope(scope):
+            super().__init__(ann_file=ann_file, data_root=data_root, pipeline=pipeline or [],
+                             test_mode=test_mode, metainfo=dict(classes=tuple(classes)),
+                             **kwargs)
+
+    def load_data_list(self) -> List[dict]:
+        """One entry per (track, piece), repeated per class in training."""
+        if not os.path.isfile(self.ann_file):
+            raise FileNotFoundError(f'TrackDataset: manifest {self.ann_file} does not exist '
+                                    '(build it with tools/create_track_data.py)')
+        with open(self.ann_file) as fh:
+            manifest = json.load(fh)
+        root = os.path.dirname(os.path.abspath(self.ann_file))
+        out = []
+        for item in manifest['sequences']:
+            path = os.path.join(root, item['file'])
+            summary = TrackDatabase(path).summary()
+            for k, (label, frames, points) in enumerate(zip(
+                    summary['label'], summary['frames'], summary['points'])):
+                if int(label) not in self.keep_classes or (self.skip_empty and points == 0):
+                    continue
+                pieces = [(0, int(frames))]
+                if self.max_length and frames > self.max_length:
+                    pieces = [(s, min(s + self.max_length, int(frames)))
+                              for s in range(0, int(frames), self.max_length)]
+                repeat = 1 if self.test_mode else int(self.repeat_factors.get(
+                    CLASSES[int(label)], 1))
+                for piece in pieces:
+                    out.extend([dict(db=path, track=k, label=int(label), piece=piece,
+                                     sequence_name=item['name'])] * repeat)
+        return out
+
+    def _database(self, path: str) -> TrackDatabase:
+        db = self._cache.get(path)
+        if db is None:
+            db = TrackDatabase(path)
+            self._cache[path] = db
+            while len(self._cache) > self.cache_size:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(path)
+        return db
+
+    def get_data_info(self, idx: int) -> dict:
+        """The raw sample of entry ``idx`` (see module doc)."""
+        entry = super().get_data_info(idx)
+        rec = self._database(entry['db']).record(entry['track'])
+        s, e = entry['piece']
+        frames = rec.proposal_frame[s:e]
+        keep = (rec.point_frame >= frames[0]) & (rec.point_frame <= frames[-1]) if len(
+            frames) else np.zeros(len(rec.point_frame), bool)
+        info = dict(sample_idx=idx, sequence_name=rec.sequence_name, track_id=rec.track_id,
+                    label=rec.label, ref_pose=rec.ref_pose,
+                    points=rec.points[keep], point_frame=rec.point_frame[keep],
+                    proposals=rec.proposals[s:e].copy(), proposal_frame=frames,
+                    proposal_scores=rec.proposal_scores[s:e],
+                    proposal_source=rec.proposal_source[s:e],
+                    point_columns=rec.meta.get('point_columns'))
+        if not self.test_mode and rec.gt_boxes is not None:
+            info.update(gt_boxes=rec.gt_boxes, gt_frame=rec.gt_frame,
+                        gt_labels=rec.gt_labels, gt_track=rec.gt_track)
+        return info

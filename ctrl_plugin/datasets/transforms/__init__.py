@@ -1,0 +1,14 @@
+"""Track-sample transforms (``TRANSFORMS``) and the batch collate function."""
+from .assign_track_targets import AssignTrackTargets
+from .pack_track_inputs import PackTrackInputs, collate_tracks
+from .track_global_rot_scale_trans import (
+                                           TrackGlobalRotScaleTrans,
+                                           invert_rot_scale_trans,
+                                           rot_scale_trans,
+)
+from .track_proposal_jitter import TrackProposalJitter
+from .track_random_flip import TrackRandomFlip, flip
+
+__all__ = ['AssignTrackTargets', 'PackTrackInputs', 'collate_tracks',
+           'TrackGlobalRotScaleTrans', 'invert_rot_scale_trans', 'rot_scale_trans',
+           'TrackProposalJitter', 'TrackRandomFlip', 'flip']

@@ -1,0 +1,7 @@
+"""Task utilities of the refiner: label assigners (``TASK_UTILS``) and their pure code."""
+from .assignment import AssignResult, assign_object_centric, assign_track, soft_target, track_iou
+from .object_centric_assigner import ObjectCentricAssigner
+from .track_centric_assigner import TrackCentricAssigner
+
+__all__ = ['AssignResult', 'assign_object_centric', 'assign_track', 'soft_target', 'track_iou',
+           'ObjectCentricAssigner', 'TrackCentricAssigner']

@@ -41,8 +41,9 @@ def _check(points: Array, boxes: Array) -> None:
         raise ValueError(f'boxes: expected shape (M, 7), got {tuple(boxes.shape)}')
 
 
-def _pairs_tensor(xyz: torch.Tensor, boxes: torch.Tensor) -> PointBoxPairs:
-    """Containment pairs for float32 ``xyz (N, 3)`` and ``boxes (M, 7)`` on one device."""
+def _pairs_tensor(xyz: torch.Tensor, boxes: torch.Tensor, sort: bool = True) -> PointBoxPairs:
+    """Containment pairs for float32 ``xyz (N, 3)`` and ``boxes (M, 7)`` on one device;
+    ``sort=False`` skips the final (box, point) sort (the order is still deterministic)."""
     device = xyz.device
     empty = torch.zeros(0, dtype=torch.int64, device=device)
     n = xyz.shape[0]
@@ -58,7 +59,7 @@ def _pairs_tensor(xyz: torch.Tensor, boxes: torch.Tensor) -> PointBoxPairs:
     cxy = torch.floor((xyz[:, :2] - origin) / cell).long()
     width = int(cxy[:, 0].max()) + n_rows
     key = cxy[:, 1] * width + cxy[:, 0]
-    order = torch.argsort(key)
+    order = torch.argsort(key, stable=True)
     skey = key[order].contiguous()
     lo_c = torch.floor((boxes[:, :2] - radius[:, None] - origin) / cell).long()
     hi_c = torch.floor((boxes[:, :2] + radius[:, None] - origin) / cell).long()
@@ -86,16 +87,19 @@ def _pairs_tensor(xyz: torch.Tensor, boxes: torch.Tensor) -> PointBoxPairs:
     inside = ((local_x.abs() < b[:, 3] / 2) & (local_y.abs() < b[:, 4] / 2)
               & ((p[:, 2] - (b[:, 2] + b[:, 5] / 2)).abs() <= b[:, 5] / 2))
     point_idx, box_idx = point_idx[inside], box_idx[inside]
+    if not sort:  # grouped by box already (segments are box-major), points in grid order
+        return PointBoxPairs(point_idx, box_idx)
     # sort by (box, point) so results do not depend on the grid order
-    sort = torch.argsort(box_idx * n + point_idx)
-    return PointBoxPairs(point_idx[sort], box_idx[sort])
+    order = torch.argsort(box_idx * n + point_idx)
+    return PointBoxPairs(point_idx[order], box_idx[order])
 
 
-def point_box_pairs(points: Array, boxes: Array) -> PointBoxPairs:
-    """Every ``(point, box)`` pair with the point inside the box (see module doc)."""
+def point_box_pairs(points: Array, boxes: Array, sort: bool = True) -> PointBoxPairs:
+    """Every ``(point, box)`` pair with the point inside the box (see module doc); sorted by
+    (box, point) unless ``sort=False`` (then grouped by box, deterministic order)."""
     _check(points, boxes)
     xyz = to_tensor(points)[:, :3]
-    return _pairs_tensor(xyz, to_tensor(boxes).to(xyz.device)[:, :7])
+    return _pairs_tensor(xyz, to_tensor(boxes).to(xyz.device)[:, :7], sort)
 
 
 def points_in_boxes_mask(points: Array, boxes: Array) -> Array:

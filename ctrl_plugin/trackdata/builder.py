@@ -82,7 +82,7 @@ def build_sequence_track_data(sequence: Sequence, trackset: TrackSet, *,
         w = widths[rows]  # expand_boxes with one width per box: l, w, h + w, centre kept
         boxes[:, 3:6] += w[:, None]
         boxes[:, 2] -= w / 2
-        pairs = point_box_pairs(pts, boxes)
+        pairs = point_box_pairs(pts, boxes, sort=False)
         pidx, bidx = pairs.point_idx.numpy(), pairs.box_idx.numpy()
         if len(pidx):
             order = np.lexsort((rng.random(len(pidx)), bidx))

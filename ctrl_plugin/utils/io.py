@@ -19,6 +19,8 @@ def atomic_write(path: PathLike, mode: str = 'wb') -> Iterator:
     os.makedirs(directory, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', dir=directory)
     try:
+        # mkstemp creates 0600 files; give the result the permissions of a normal open()
+        os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()
@@ -28,6 +30,12 @@ def atomic_write(path: PathLike, mode: str = 'wb') -> Iterator:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 @contextlib.contextmanager
@@ -41,6 +49,7 @@ def atomic_directory(path: PathLike) -> Iterator[str]:
     parent = os.path.dirname(path)
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix='.' + os.path.basename(path) + '.tmp-', dir=parent)
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates 0700 directories
     try:
         yield tmp
     except BaseException:

@@ -1,5 +1,10 @@
-"""Models of the refiner; for now the task modules (label assignment)."""
+"""Models of the refiner: backbone, head, detector, preprocessor, task modules."""
 from . import task_modules
+from .backbones import TrackSparseUNet
+from .data_preprocessors import TrackDataPreprocessor
+from .detectors import TrackRefiner
+from .heads import TrackRefineHead
 from .task_modules import ObjectCentricAssigner, TrackCentricAssigner
 
-__all__ = ['task_modules', 'ObjectCentricAssigner', 'TrackCentricAssigner']
+__all__ = ['task_modules', 'TrackSparseUNet', 'TrackDataPreprocessor', 'TrackRefiner',
+           'TrackRefineHead', 'ObjectCentricAssigner', 'TrackCentricAssigner']

@@ -1,0 +1,4 @@
+"""Data preprocessors (``MODELS``)."""
+from .track_data_preprocessor import TrackDataPreprocessor
+
+__all__ = ['TrackDataPreprocessor']

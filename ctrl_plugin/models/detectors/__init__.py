@@ -1,0 +1,4 @@
+"""Detectors (``MODELS``)."""
+from .track_refiner import TrackRefiner
+
+__all__ = ['TrackRefiner']

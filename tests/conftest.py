@@ -62,3 +62,26 @@ def pandaset_sequence(tmp_path_factory):
     reader = PandaSetReader(PANDASET_DIR)
     root = tmp_path_factory.mktemp('pandaset')
     return write_sequence(root, reader.name, reader, reader.metainfo)
+
+
+@pytest.fixture
+def tiny_track_db(tmp_path):
+    """A tiny track database: (manifest path, sequence root) for TrackDataset configs."""
+    import json
+
+    from ctrl_plugin.structures import FrameDetections, SequenceDetections
+    from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+    from ctrl_plugin.tracking import track_sequence
+    seq_root = tmp_path / 'tdb_seqs'
+    seq = write_sequence(seq_root, 'tiny', make_frames(12), {})
+    dets = SequenceDetections('tiny', [FrameDetections(f.gt.bboxes_3d + [0.3, 0, 0, 0, 0, 0, 0],
+                                                       [0.8], f.gt.labels) for f in seq.frames])
+    ts = track_sequence(dets, seq.timestamps, seq.poses)
+    out = tmp_path / 'tdb'
+    out.mkdir()
+    recs, gt, meta, stats = build_sequence_track_data(seq, ts, max_points=64)
+    write_database(str(out / 'tiny.npz'), 'tiny', recs, gt, meta)
+    manifest = out / 'manifest.json'
+    manifest.write_text(json.dumps(dict(split='val', sequences=[dict(
+        name='tiny', file='tiny.npz', tracks=stats.tracks)], meta={})))
+    return manifest, seq_root

@@ -26,31 +26,45 @@ def test_configs_exist():
 
 
 @pytest.mark.parametrize('path', CONFIGS, ids=lambda p: str(p.relative_to(CONFIG_DIR)))
-def test_config_builds(path, tiny_sequence):
+def test_config_builds(path, tiny_sequence, tiny_track_db):
     for base in _bases(path):
         assert not _bases((path.parent / base).resolve()), f'{path}: more than one _base_ level'
     cfg = Config.fromfile(str(path))
     assert 'ctrl_plugin' in cfg.custom_imports['imports']
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     root, _ = tiny_sequence
+    manifest, seq_root = tiny_track_db
     built = 0
     for split in ('train', 'val', 'test'):
         loader = cfg.get(f'{split}_dataloader')
         if loader is None:
             continue
         ds_cfg = loader['dataset'].copy()
-        ds_cfg['data_root'] = str(root)
-        dataset = DATASETS.build(ds_cfg)
-        assert len(dataset) == 5
-        sample = dataset[0]
-        assert sample['inputs']['points'].shape[1] == cfg.use_dim
-        meta = sample['data_samples'].metainfo
-        assert meta['sequence_name'] == 'tiny' and 'frame_idx' in meta
+        if ds_cfg['type'] == 'TrackDataset':  # a track-database config
+            ds_cfg['ann_file'] = str(manifest)
+            dataset = DATASETS.build(ds_cfg)
+            assert len(dataset) >= 1
+            sample = dataset[0]
+            assert sample['inputs']['points'].shape[1] == cfg.point_columns
+            assert sample['metas']['sequence_name'] == 'tiny'
+            if split == 'train':
+                assert 'cls_target' in sample['inputs']
+        else:
+            ds_cfg['data_root'] = str(root)
+            dataset = DATASETS.build(ds_cfg)
+            assert len(dataset) == 5
+            sample = dataset[0]
+            assert sample['inputs']['points'].shape[1] == cfg.use_dim
+            meta = sample['data_samples'].metainfo
+            assert meta['sequence_name'] == 'tiny' and 'frame_idx' in meta
         built += 1
     if 'model' in cfg:
         MODELS.build(cfg.model)
         built += 1
     for key in ('val_evaluator', 'test_evaluator'):
         if key in cfg:
-            METRICS.build(cfg[key])
+            ev = cfg[key].copy()
+            if 'seq_root' in ev:
+                ev['seq_root'] = str(seq_root)
+            METRICS.build(ev)
     assert built, f'{path} declares nothing to build'

@@ -6,9 +6,10 @@ from .track_global_rot_scale_trans import (
                                            invert_rot_scale_trans,
                                            rot_scale_trans,
 )
+from .track_point_sample import TrackPointSample
 from .track_proposal_jitter import TrackProposalJitter
 from .track_random_flip import TrackRandomFlip, flip
 
 __all__ = ['AssignTrackTargets', 'PackTrackInputs', 'collate_tracks',
            'TrackGlobalRotScaleTrans', 'invert_rot_scale_trans', 'rot_scale_trans',
-           'TrackProposalJitter', 'TrackRandomFlip', 'flip']
+           'TrackPointSample', 'TrackProposalJitter', 'TrackRandomFlip', 'flip']

@@ -1,4 +1,5 @@
 """Registered metrics (``METRICS``)."""
+from .track_refine_metric import TrackRefineMetric
 from .waymo_style_metric import WaymoStyleMetric
 
-__all__ = ['WaymoStyleMetric']
+__all__ = ['TrackRefineMetric', 'WaymoStyleMetric']

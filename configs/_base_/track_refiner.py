@@ -1,0 +1,82 @@
+# CTRL track-centric refiner: model, track datasets, schedule. Geometry and data paths are
+# declared once here; dataset/model configs inherit this file (one level of _base_).
+custom_imports = dict(imports=['ctrl_plugin'], allow_failed_imports=False)
+default_scope = 'mmdet3d'
+
+# geometry (metres): the reference-pose space of whole tracks
+point_cloud_range = [-256.0, -256.0, -4.0, 256.0, 256.0, 8.0]
+voxel_size = [0.2, 0.2, 0.2]
+point_columns = 6  # x, y, z, intensity, extra column, time_enc (track databases)
+class_names = ['Car', 'Pedestrian', 'Cyclist']
+
+# data (track databases written by tools/create_track_data.py)
+train_manifest = 'work_dirs/trackdata/train/manifest.json'
+val_manifest = 'work_dirs/trackdata/val/manifest.json'
+val_seq_root = 'data/synthetic/bench/val'
+batch_size = 16
+repeat_factors = dict(Cyclist=10)
+
+model = dict(
+    type='TrackRefiner',
+    backbone=dict(type='TrackSparseUNet', in_channels=point_columns, voxel_size=voxel_size,
+                  point_cloud_range=point_cloud_range, base_channels=64,
+                  encoder_channels=((64,), (64, 64, 64), (64, 64, 64), (128, 128, 128),
+                                    (256, 256, 256)),
+                  decoder_channels=((256, 256, 128), (128, 128, 64), (64, 64, 64),
+                                    (64, 64, 64), (64, 64, 64)),
+                  out_channels=128),
+    head=dict(type='TrackRefineHead', channels=128, num_blocks=6, mlp_channels=(512, 512),
+              roi_margin=0.5, max_points_per_roi=512, cls_weight=1.0, reg_weight=2.0,
+              dropout=0.1))
+
+train_pipeline = [
+    dict(type='TrackGlobalRotScaleTrans', rot_range=(-0.78, 0.78), scale_range=(0.95, 1.05),
+         z_shift=0.2),
+    dict(type='TrackRandomFlip', flip_x=0.5, flip_y=0.5),
+    dict(type='TrackProposalJitter', centre=(0.2, 0.2, 0.1), size_lw=(0.8, 1.2),
+         size_h=(0.9, 1.1), yaw=0.2),
+    dict(type='AssignTrackTargets', assigner=dict(type='TrackCentricAssigner')),
+    dict(type='PackTrackInputs'),
+]
+test_pipeline = [dict(type='PackTrackInputs')]
+
+train_dataloader = dict(
+    batch_size=batch_size, num_workers=2, persistent_workers=True,
+    sampler=dict(type='DefaultSampler', shuffle=True),
+    collate_fn=dict(type='collate_tracks'),
+    dataset=dict(type='TrackDataset', ann_file=train_manifest, pipeline=train_pipeline,
+                 classes=class_names, repeat_factors=repeat_factors))
+val_dataloader = dict(
+    batch_size=32, num_workers=1, persistent_workers=True, drop_last=False,
+    sampler=dict(type='DefaultSampler', shuffle=False),
+    collate_fn=dict(type='collate_tracks'),
+    dataset=dict(type='TrackDataset', ann_file=val_manifest, pipeline=test_pipeline,
+                 classes=class_names, test_mode=True))
+test_dataloader = val_dataloader
+val_evaluator = dict(type='TrackRefineMetric', seq_root=val_seq_root)
+test_evaluator = val_evaluator
+
+# schedule: 24 epochs one-cycle AdamW, lr max 1e-3, weight decay 0.05, grad clip 10
+max_epochs = 24
+lr = 1e-3
+optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='AdamW', lr=lr, weight_decay=0.05),
+                     clip_grad=dict(max_norm=10, norm_type=2))
+param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
+                        final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
+                        convert_to_iter_based=True)]
+train_cfg = dict(type='EpochBasedTrainLoop', max_epochs=max_epochs, val_interval=max_epochs)
+val_cfg = dict(type='ValLoop')
+test_cfg = dict(type='TestLoop')
+
+default_hooks = dict(timer=dict(type='IterTimerHook'),
+                     logger=dict(type='LoggerHook', interval=10),
+                     param_scheduler=dict(type='ParamSchedulerHook'),
+                     checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=2),
+                     sampler_seed=dict(type='DistSamplerSeedHook'))
+env_cfg = dict(cudnn_benchmark=False, mp_cfg=dict(mp_start_method='fork', opencv_num_threads=0),
+               dist_cfg=dict(backend='nccl'))
+log_processor = dict(type='LogProcessor', window_size=10, by_epoch=True)
+log_level = 'INFO'
+load_from = None
+resume = False
+randomness = dict(seed=0)

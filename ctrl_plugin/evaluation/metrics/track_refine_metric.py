@@ -1,0 +1,80 @@
+"""Metric over refined tracks (the TrackRefiner's predict output) against GT sequences."""
+import os
+from collections import defaultdict
+from typing import Dict, List, Optional
+from typing import Sequence as Seq
+
+import numpy as np
+from mmdet3d.registry import METRICS
+from mmengine.evaluator import BaseMetric
+from mmengine.logging import print_log
+
+from ...data import read_sequence
+from ...structures import Track, TrackSet
+from ..functional import CLASSES, evaluate_all, gt_eval_set, trackset_eval_set
+
+
+@METRICS.register_module()
+class TrackRefineMetric(BaseMetric):
+    """Waymo-style AP/APH, inspection and MOT metrics of refined tracks.
+
+    Each prediction is one track (or a piece of one, with ``max_length``): refined boxes in
+    the world frame (``boxes_world``), ``scores``, ``frames``, ``track_id``, ``label``,
+    ``sequence_name``. Pieces of one track are merged; each sequence's tracks become a
+    :class:`~ctrl_plugin.structures.TrackSet` and are scored against the GT of that sequence,
+    read from ``seq_root`` (GT is only read here, never by the model).
+
+    Args:
+        seq_root: directory of the GT sequences.
+        classes: class names in label order.
+        with_mot: also compute MOT metrics.
+        out_dir: when set, the refined TrackSets are written there (``<sequence>.npz``).
+        prefix: metric name prefix (default ``'refine'``).
+    """
+
+    default_prefix = 'refine'
+
+    def __init__(self, *, seq_root: str, classes: Seq[str] = CLASSES, with_mot: bool = True,
+                 out_dir: Optional[str] = None, collect_device: str = 'cpu',
+                 prefix: Optional[str] = None) -> None:
+        super().__init__(collect_device=collect_device, prefix=prefix)
+        self.seq_root, self.classes = seq_root, tuple(classes)
+        self.with_mot, self.out_dir = with_mot, out_dir
+
+    def process(self, data_batch, data_samples: Seq[dict]) -> None:
+        """Keep each refined track."""
+        for res in data_samples:
+            if res.get('boxes_world') is None or not len(res['frames']):
+                continue
+            self.results.append(dict(sequence_name=res['sequence_name'],
+                                     track_id=str(res['track_id']), label=int(res['label']),
+                                     frames=np.asarray(res['frames']),
+                                     boxes_world=np.asarray(res['boxes_world']),
+                                     scores=np.asarray(res['scores'], np.float64)))
+
+    def compute_metrics(self, results: List[dict]) -> Dict[str, float]:
+        """Merge pieces, build TrackSets, evaluate; logs the table."""
+        tracks = defaultdict(lambda: defaultdict(list))
+        labels = {}
+        for r in results:
+            key = (r['sequence_name'], r['track_id'])
+            labels[key] = r['label']
+            for f, b, s in zip(r['frames'], r['boxes_world'], r['scores']):
+                tracks[key]['rows'].append((int(f), b, float(s)))
+        by_seq = defaultdict(list)
+        for (seq, tid), data in tracks.items():
+            rows = sorted({f: (f, b, s) for f, b, s in data['rows']}.values(),
+                          key=lambda x: x[0])
+            by_seq[seq].append(Track(tid, labels[(seq, tid)], [r[0] for r in rows],
+                                     np.stack([r[1] for r in rows]), [r[2] for r in rows]))
+        sequences = [read_sequence(os.path.join(self.seq_root, name)) for name in sorted(by_seq)]
+        tracksets = [TrackSet(s.name, by_seq[s.name], len(s)) for s in sequences]
+        if self.out_dir:
+            os.makedirs(self.out_dir, exist_ok=True)
+            for ts in tracksets:
+                ts.save(os.path.join(self.out_dir, f'{ts.sequence_name}.npz'))
+        report = evaluate_all(gt_eval_set(sequences), trackset_eval_set(sequences, tracksets),
+                              self.classes, with_mot=self.with_mot)
+        print_log('\n' + report.table(f'refined tracks ({len(sequences)} sequences)'),
+                  logger='current')
+        return report.flat()

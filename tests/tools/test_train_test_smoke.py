@@ -1,0 +1,36 @@
+"""The smoke config end to end through the mmdet3d-style CLIs: train → checkpoint → test."""
+import importlib.util
+from pathlib import Path
+
+from ctrl_plugin.structures import TrackSet
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def load_tool(name):
+    spec = importlib.util.spec_from_file_location(name, REPO / 'tools' / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
+    manifest, seq_root = tiny_track_db
+    work = tmp_path / 'work'
+    opts = [f'train_dataloader.dataset.ann_file={manifest}',
+            f'val_dataloader.dataset.ann_file={manifest}',
+            f'test_dataloader.dataset.ann_file={manifest}',
+            f'val_evaluator.seq_root={seq_root}', f'test_evaluator.seq_root={seq_root}',
+            f'test_evaluator.out_dir={tmp_path / "refined"}']
+    config = str(REPO / 'configs' / 'smoke' / 'ctrl_refiner_smoke.py')
+    assert load_tool('train').main([config, '--work-dir', str(work), '--cfg-options', *opts]) == 0
+    ckpt = work / 'epoch_1.pth'
+    assert ckpt.is_file()
+    # resume from the checkpoint works (nothing left to train: returns at once)
+    assert load_tool('train').main([config, '--work-dir', str(work), '--resume',
+                                    '--cfg-options', *opts]) == 0
+    metrics = load_tool('test').main([config, str(ckpt), '--work-dir', str(work),
+                                      '--cfg-options', *opts])
+    assert 'refine/Car/L2_3D_APH' in metrics and 0.0 <= metrics['refine/Car/L2_3D_APH'] <= 1.0
+    refined = TrackSet.load(tmp_path / 'refined' / 'tiny.npz')
+    assert len(refined) >= 1 and refined.num_frames == 12

@@ -1,16 +1,18 @@
-# The refiner sized for the synthetic bench on 2 CPU cores (see README): smaller channels,
-# 0.4 m voxels, at most 8192 points per track, tracks without points skipped.
+# The refiner sized for the synthetic bench on 2 CPU cores, <= 30 min of training (see README):
+# smaller channels, 0.4 m voxels, at most 4096 points per track, training on tracks with at
+# least 5 observed proposals (most others are tracks born from one false positive), 3 epochs.
 _base_ = ['../_base_/track_refiner.py']
 
-max_points_per_track = 8192
-max_epochs = 2
+max_points_per_track = 4096
+min_train_observed = 5
+max_epochs = 3
 lr = 2e-3
 
 model = dict(
     backbone=dict(voxel_size=[0.4, 0.4, 0.4], base_channels=16,
                   encoder_channels=((16,), (32, 32), (64, 64)),
                   decoder_channels=((64, 64, 32), (32, 32, 32), (32, 32, 32)), out_channels=32),
-    head=dict(channels=64, num_blocks=6, mlp_channels=(128, 128), max_points_per_roi=256))
+    head=dict(channels=64, num_blocks=6, mlp_channels=(128, 128), max_points_per_roi=128))
 
 train_pipeline = [
     dict(type='TrackPointSample', max_points=max_points_per_track),
@@ -24,7 +26,7 @@ train_pipeline = [
 test_pipeline = [dict(type='TrackPointSample', max_points=max_points_per_track),
                  dict(type='PackTrackInputs')]
 train_dataloader = dict(batch_size=8, num_workers=1,
-                        dataset=dict(pipeline=train_pipeline, skip_empty=True,
+                        dataset=dict(pipeline=train_pipeline, min_observed=min_train_observed,
                                      repeat_factors=dict(Cyclist=2)))
 val_dataloader = dict(batch_size=16, dataset=dict(pipeline=test_pipeline))
 test_dataloader = val_dataloader

@@ -45,6 +45,8 @@ class TrackDataset(BaseDataset):
         repeat_factors: ``{class name: k}`` repeat tracks of a class k times (paper:
             ``{'Cyclist': 10}``), training only.
         skip_empty: drop tracks without any point.
+        min_observed: drop tracks with fewer observed (detector-matched) proposals than this
+            (0: keep all) — tracks born from one false positive have a single observation.
         cache_size: open database files kept in memory per worker.
     """
 
@@ -54,11 +56,12 @@ class TrackDataset(BaseDataset):
                  data_root: str = '', classes: Seq[str] = CLASSES, test_mode: bool = False,
                  max_length: Optional[int] = None,
                  repeat_factors: Optional[Dict[str, int]] = None, skip_empty: bool = False,
-                 cache_size: int = 4, **kwargs) -> None:
+                 min_observed: int = 0, cache_size: int = 4, **kwargs) -> None:
         self.keep_classes = [CLASSES.index(c) for c in classes]
         self.max_length = max_length
         self.repeat_factors = dict(repeat_factors or {})
         self.skip_empty = skip_empty
+        self.min_observed = min_observed
         self.cache_size = cache_size
         self._cache: 'OrderedDict[str, TrackDatabase]' = OrderedDict()
         scope = None if DefaultScope.get_current_instance() else 'mmdet3d'
@@ -79,9 +82,11 @@ class TrackDataset(BaseDataset):
         for item in manifest['sequences']:
             path = os.path.join(root, item['file'])
             summary = TrackDatabase(path).summary()
-            for k, (label, frames, points) in enumerate(zip(
-                    summary['label'], summary['frames'], summary['points'])):
-                if int(label) not in self.keep_classes or (self.skip_empty and points == 0):
+            for k, (label, frames, points, observed) in enumerate(zip(
+                    summary['label'], summary['frames'], summary['points'],
+                    summary['observed'])):
+                if int(label) not in self.keep_classes or (self.skip_empty and points == 0) \
+                        or observed < self.min_observed:
                     continue
                 pieces = [(0, int(frames))]
                 if self.max_length and frames > self.max_length:

@@ -86,9 +86,15 @@ class TrackDatabase:
         return rec
 
     def summary(self) -> Dict[str, np.ndarray]:
-        """Per track: ``label``, ``frames`` (proposals) and ``points`` counts."""
+        """Per track: ``label``, ``frames`` (proposals), ``observed`` (proposals matched to a
+        detection) and ``points`` counts."""
         d = self.data
-        return dict(label=d['labels'], frames=np.diff(d['prop_offsets']),
+        observed = np.add.reduceat((d['prop_source'] == 0).astype(np.int64),
+                                   d['prop_offsets'][:-1]) if len(d['prop_source']) else \
+            np.zeros(len(d['labels']), np.int64)
+        empty = np.diff(d['prop_offsets']) == 0
+        observed = np.where(empty, 0, observed)
+        return dict(label=d['labels'], frames=np.diff(d['prop_offsets']), observed=observed,
                     points=np.diff(d['pts_offsets']))
 
 

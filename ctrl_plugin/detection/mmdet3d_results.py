@@ -20,6 +20,7 @@ import mmengine
 import numpy as np
 
 from ..structures import FrameDetections, Sequence, SequenceDetections
+from ..utils.arrays import to_numpy
 
 
 def _get(obj, key, default=None):
@@ -30,12 +31,6 @@ def _get(obj, key, default=None):
     return getattr(obj, key, default)
 
 
-def _numpy(value) -> np.ndarray:
-    if hasattr(value, 'tensor'):
-        value = value.tensor
-    if hasattr(value, 'detach'):
-        value = value.detach().cpu().numpy()
-    return np.asarray(value)
 
 
 def detections_from_results(results: Union[str, List], sequences: Seq[Sequence]
@@ -71,10 +66,10 @@ def detections_from_results(results: Union[str, List], sequences: Seq[Sequence]
         pred = _get(res, 'pred_instances_3d')
         if pred is None:
             raise ValueError(f'results[{i}]: no pred_instances_3d')
-        boxes = _numpy(_get(pred, 'bboxes_3d'))
+        boxes = to_numpy(_get(pred, 'bboxes_3d'))
         boxes = boxes.reshape(len(boxes), -1)[:, :7] if len(boxes) else np.zeros((0, 7))
-        per_frame[key] = FrameDetections(boxes, _numpy(_get(pred, 'scores_3d')),
-                                         _numpy(_get(pred, 'labels_3d')),
+        per_frame[key] = FrameDetections(boxes, to_numpy(_get(pred, 'scores_3d')),
+                                         to_numpy(_get(pred, 'labels_3d')),
                                          field=f'results[{i}].pred_instances_3d')
     out = []
     for s, seq in enumerate(sequences):

@@ -11,15 +11,8 @@ from mmengine.hooks import Hook
 from mmengine.logging import print_log
 
 from ..structures import FrameDetections
+from ..utils.arrays import to_numpy
 from .bidirectional_immortal_tracker import track_sequence
-
-
-def _numpy(value) -> np.ndarray:
-    if hasattr(value, 'tensor'):
-        value = value.tensor
-    if hasattr(value, 'detach'):
-        value = value.detach().cpu().numpy()
-    return np.asarray(value)
 
 
 @HOOKS.register_module()
@@ -63,10 +56,10 @@ class BidirectionalTrackingHook(Hook):
                 raise KeyError(f'BidirectionalTrackingHook: sample metainfo lacks {missing}; '
                                'add them to Pack3DDetInputs.meta_keys')
             pred = sample.pred_instances_3d
-            boxes = _numpy(pred.bboxes_3d)
+            boxes = to_numpy(pred.bboxes_3d)
             self._frames[str(meta['sequence_name'])][int(meta['frame_idx'])] = (
                 boxes.reshape(len(boxes), -1)[:, :7] if len(boxes) else np.zeros((0, 7)),
-                _numpy(pred.scores_3d), _numpy(pred.labels_3d), float(meta['timestamp']),
+                to_numpy(pred.scores_3d), to_numpy(pred.labels_3d), float(meta['timestamp']),
                 np.asarray(meta['ego2global'], np.float64))
 
     def before_test_epoch(self, runner) -> None:

@@ -7,15 +7,8 @@ from mmdet3d.registry import METRICS
 from mmengine.evaluator import BaseMetric
 from mmengine.logging import print_log
 
+from ...utils.arrays import to_numpy
 from ..functional import CLASSES, EvalSet, evaluate_all
-
-
-def _numpy(value) -> np.ndarray:
-    if hasattr(value, 'tensor'):  # LiDARInstance3DBoxes
-        value = value.tensor
-    if hasattr(value, 'detach'):
-        value = value.detach().cpu().numpy()
-    return np.asarray(value)
 
 
 @METRICS.register_module()
@@ -55,17 +48,17 @@ class WaymoStyleMetric(BaseMetric):
             ann = sample.get('eval_ann_info') or {}
             key = (str(sample.get('sequence_name', 'all')),
                    int(sample.get('frame_idx', sample.get('sample_idx', len(self.results)))))
-            n_gt = len(_numpy(ann['gt_labels_3d'])) if 'gt_labels_3d' in ann else 0
-            boxes = _numpy(pred['bboxes_3d'])
+            n_gt = len(to_numpy(ann['gt_labels_3d'])) if 'gt_labels_3d' in ann else 0
+            boxes = to_numpy(pred['bboxes_3d'])
             boxes = boxes.reshape(len(boxes), -1)[:, :7] if len(boxes) else np.zeros((0, 7))
             self.results.append(dict(
                 key=key, pred_boxes=boxes,
-                pred_scores=_numpy(pred['scores_3d']), pred_labels=_numpy(pred['labels_3d']),
-                pred_tracks=_numpy(pred['track_ids']) if 'track_ids' in pred else None,
-                gt_boxes=_numpy(ann['gt_bboxes_3d']).reshape(-1, 7) if n_gt else np.zeros((0, 7)),
-                gt_labels=_numpy(ann['gt_labels_3d']) if n_gt else np.zeros(0, np.int64),
-                gt_points=_numpy(ann['num_lidar_pts']) if 'num_lidar_pts' in ann else None,
-                gt_difficulty=_numpy(ann['difficulty']) if 'difficulty' in ann else None))
+                pred_scores=to_numpy(pred['scores_3d']), pred_labels=to_numpy(pred['labels_3d']),
+                pred_tracks=to_numpy(pred['track_ids']) if 'track_ids' in pred else None,
+                gt_boxes=to_numpy(ann['gt_bboxes_3d']).reshape(-1, 7) if n_gt else np.zeros((0, 7)),
+                gt_labels=to_numpy(ann['gt_labels_3d']) if n_gt else np.zeros(0, np.int64),
+                gt_points=to_numpy(ann['num_lidar_pts']) if 'num_lidar_pts' in ann else None,
+                gt_difficulty=to_numpy(ann['difficulty']) if 'difficulty' in ann else None))
 
     def compute_metrics(self, results: List[dict]) -> Dict[str, float]:
         """Evaluate all collected frames; logs the table and returns the flat dict."""

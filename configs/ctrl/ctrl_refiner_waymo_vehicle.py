@@ -1,0 +1,19 @@
+# CTRL refiner, Waymo vehicle (paper settings: ±256 m, 0.2 m voxels, official channels,
+# 24 epochs one-cycle AdamW lr 1e-3, 16 tracks per GPU, whole tracks; 8 GPUs in the paper:
+# torchrun --nproc_per_node 8 tools/train.py THIS_CONFIG --launcher pytorch).
+# Track databases: tools/create_track_data.py on the converted Waymo sequences and their
+# tracker output (tools/convert_sequences.py waymo ..., tools/track.py ...).
+_base_ = ['../_base_/track_refiner.py']
+
+class_names = ['Car']
+data_root = 'data/waymo_ctrl/'
+train_manifest = data_root + 'trackdata/train/manifest.json'
+val_manifest = data_root + 'trackdata/val/manifest.json'
+val_seq_root = data_root + 'sequences/val'
+
+train_dataloader = dict(dataset=dict(ann_file=train_manifest, classes=class_names,
+                                     repeat_factors=dict()))
+val_dataloader = dict(dataset=dict(ann_file=val_manifest, classes=class_names))
+test_dataloader = val_dataloader
+val_evaluator = dict(seq_root=val_seq_root)
+test_evaluator = val_evaluator

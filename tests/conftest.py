@@ -74,8 +74,10 @@ def tiny_track_db(tmp_path):
     from ctrl_plugin.tracking import track_sequence
     seq_root = tmp_path / 'tdb_seqs'
     seq = write_sequence(seq_root, 'tiny', make_frames(12), {})
-    dets = SequenceDetections('tiny', [FrameDetections(f.gt.bboxes_3d + [0.3, 0, 0, 0, 0, 0, 0],
-                                                       [0.8], f.gt.labels) for f in seq.frames])
+    # one track per class: the car, and two copies 8 m and 16 m aside labelled 1 and 2
+    dets = SequenceDetections('tiny', [FrameDetections(
+        np.concatenate([f.gt.bboxes_3d + [0.3 + dx, 0, 0, 0, 0, 0, 0] for dx in (0, 8, 16)]),
+        [0.8, 0.7, 0.6], [0, 1, 2]) for f in seq.frames])
     ts = track_sequence(dets, seq.timestamps, seq.poses)
     out = tmp_path / 'tdb'
     out.mkdir()

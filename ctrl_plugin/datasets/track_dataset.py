@@ -97,6 +97,11 @@ class TrackDataset(BaseDataset):
                 for piece in pieces:
                     out.extend([dict(db=path, track=k, label=int(label), piece=piece,
                                      sequence_name=item['name'])] * repeat)
+        if not out:
+            raise ValueError(f'TrackDataset: no track of classes '
+                             f'{[CLASSES[c] for c in self.keep_classes]} in {self.ann_file} '
+                             f'(after min_observed={self.min_observed}, '
+                             f'skip_empty={self.skip_empty})')
         return out
 
     def _database(self, path: str) -> TrackDatabase:

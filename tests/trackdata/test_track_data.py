@@ -106,3 +106,9 @@ def test_unknown_trackset_sequence(tracked):
     other = TrackSet('other', list(ts), ts.num_frames)
     with pytest.raises(ValueError, match='does not belong'):
         build_sequence_track_data(seq, other)
+
+
+def test_empty_class_selection_is_a_clear_error(tiny_track_db, tmp_path):
+    manifest, _ = tiny_track_db
+    with pytest.raises(ValueError, match="no track of classes"):
+        DATASETS.build(dict(type='TrackDataset', ann_file=str(manifest), min_observed=99))

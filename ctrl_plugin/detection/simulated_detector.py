@@ -22,7 +22,7 @@ of the later stages; it only writes detection files.
 """
 import math
 import zlib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Dict, Optional
 
 import numpy as np
@@ -210,7 +210,3 @@ class SimulatedDetector:
             scores.append(float(rng.beta(*cfg.fp_score_beta)))
             labels.append(label)
 
-
-def with_overrides(config: SimulatedDetectorConfig, **kwargs) -> SimulatedDetectorConfig:
-    """A copy of ``config`` with top-level fields replaced."""
-    return replace(config, **kwargs)

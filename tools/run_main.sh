@@ -44,4 +44,5 @@ $PY tools/create_track_data.py --seq-root "$SYNTH/bench/val" --tracks "$WORK/tra
   --out "$WORK/trackdata/val" --split val --overwrite
 $PY benchmarks/bench_trackdata.py --seq "$SYNTH/bench/val/synth_01001" \
   --tracks "$WORK/tracks/val/synth_01001.npz" --manifest "$WORK/trackdata/val/manifest.json" \
+  --max-tracks 500 \
   || echo "[main] (track-database build-speed target missed; see the table above)"

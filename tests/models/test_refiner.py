@@ -119,3 +119,34 @@ def test_overfitting_one_track_prefers_the_gt_proposal():
         l_good = sum(model.loss(**good).values()).item()
         l_shift = sum(model.loss(**shifted).values()).item()
     assert l_good < l_shift
+
+
+def test_inference_needs_no_gt(tmp_path):
+    """The whole inference path (database without GT → TrackDataset → predict) runs with no
+    GT anywhere (DESIGN: nothing at inference may read GT)."""
+    import json
+
+    from mmdet3d.registry import DATASETS
+
+    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.structures import FrameDetections, SequenceDetections
+    from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+    from ctrl_plugin.tracking import track_sequence
+    from tests.conftest import make_frames
+    frames = make_frames(6)
+    dets = SequenceDetections('nogt', [FrameDetections(f.gt.bboxes_3d, [0.9], [0])
+                                       for f in frames])
+    seq = write_sequence(tmp_path / 's', 'nogt', [f._replace(gt=None) for f in frames], {})
+    ts = track_sequence(dets, seq.timestamps, seq.poses)
+    recs, gt, meta, stats = build_sequence_track_data(seq, ts, with_gt=False)
+    assert gt is None
+    write_database(str(tmp_path / 'nogt.npz'), 'nogt', recs, None, meta)
+    (tmp_path / 'm.json').write_text(json.dumps(dict(split='test', sequences=[dict(
+        name='nogt', file='nogt.npz', tracks=stats.tracks)])))
+    ds = DATASETS.build(dict(type='TrackDataset', ann_file=str(tmp_path / 'm.json'),
+                             test_mode=True, pipeline=[dict(type='PackTrackInputs')]))
+    model = build_refiner().eval()
+    batch = model.data_preprocessor(collate_tracks([ds[i] for i in range(len(ds))]), False)
+    with torch.no_grad():
+        (res,) = model.predict(**batch)
+    assert res['boxes_world'].shape == (6, 7) and res['sequence_name'] == 'nogt'

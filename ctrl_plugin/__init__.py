@@ -24,6 +24,6 @@ from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  #
 
 __version__ = '0.1.0'
 
-__all__ = ['compat', 'data', 'detection', 'evaluation', 'geometry', 'models', 'structures',
+__all__ = ['apis', 'compat', 'data', 'detection', 'evaluation', 'geometry', 'models', 'structures',
            'trackdata', 'tracking', 'SequenceFrameDataset', 'TrackDataset', 'WaymoStyleMetric',
            'BidirectionalImmortalTracker', 'BidirectionalTrackingHook', '__version__']

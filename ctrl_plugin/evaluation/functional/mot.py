@@ -51,31 +51,34 @@ class _Frame:
     iou: np.ndarray
 
 
-def _frames(gt: EvalSet, pred: EvalSet, label: int) -> Dict[int, list]:
-    """Per sequence, time-ordered frames with IoU matrices of one class."""
+def _frames(gt: EvalSet, pred: EvalSet, label: int, pairs: tuple = None) -> Dict[str, list]:
+    """Per sequence name, time-ordered frames with IoU matrices of one class; ``pairs`` is
+    this class's :func:`~.detection.class_pairs` result (its IoU matrices are reused)."""
     g = (gt.labels == label) & (gt.num_points != 0)
     p = pred.labels == label
-    out: Dict[int, list] = {}
-    seq_of = {}
-    for fid in np.unique(np.concatenate([gt.frame_id[g], pred.frame_id[p]])):
-        seq_of[int(fid)] = None
+    out: Dict[str, list] = {}
     gi_all, pi_all = np.flatnonzero(g), np.flatnonzero(p)
     g_sort = gi_all[np.argsort(gt.frame_id[gi_all], kind='stable')]
     p_sort = pi_all[np.argsort(pred.frame_id[pi_all], kind='stable')]
     g_f, p_f = gt.frame_id[g_sort], pred.frame_id[p_sort]
     keys = gt.frame_keys or pred.frame_keys
-    for fid in sorted(seq_of):
-        gi = g_sort[np.searchsorted(g_f, fid, 'left'):np.searchsorted(g_f, fid, 'right')]
-        pi = p_sort[np.searchsorted(p_f, fid, 'left'):np.searchsorted(p_f, fid, 'right')]
-        iou = iou_3d(pred.boxes[pi], gt.boxes[gi]).astype(np.float64) if len(pi) and len(
-            gi) else np.zeros((len(pi), len(gi)))
+    known = {int(pred.frame_id[fp.pred[0]]): fp for fp in pairs[0]} if pairs else {}
+    for fid in np.unique(np.concatenate([gt.frame_id[g], pred.frame_id[p]])).tolist():
+        if fid in known:  # same selection and order as class_pairs: reuse its IoU
+            fp = known[fid]
+            gi, pi, iou = fp.gt, fp.pred, fp.iou3d
+        else:
+            gi = g_sort[np.searchsorted(g_f, fid, 'left'):np.searchsorted(g_f, fid, 'right')]
+            pi = p_sort[np.searchsorted(p_f, fid, 'left'):np.searchsorted(p_f, fid, 'right')]
+            iou = iou_3d(pred.boxes[pi], gt.boxes[gi]).astype(np.float64) if len(
+                pi) and len(gi) else np.zeros((len(pi), len(gi)))
         seq_name, frame_idx = keys.get(fid, ('?', fid))
         out.setdefault(seq_name, []).append((frame_idx, _Frame(
             gt.track_ids[gi], pred.track_ids[pi], pred.scores[pi], iou)))
     return {k: [f for _, f in sorted(v, key=lambda t: t[0])] for k, v in out.items()}
 
 
-def _count(sequences: Dict[int, list], cutoff: float, thr: float) -> tuple:
+def _count(sequences: Dict[str, list], cutoff: float, thr: float) -> tuple:
     misses = fps = mismatches = matches = 0
     dist = 0.0
     for frames in sequences.values():
@@ -119,16 +122,17 @@ def _count(sequences: Dict[int, list], cutoff: float, thr: float) -> tuple:
 
 
 def evaluate_mot(gt: EvalSet, pred: EvalSet, thresholds: Dict[str, float] = None,
-                 classes: Seq[str] = CLASSES, cutoffs: np.ndarray = MOT_CUTOFFS
-                 ) -> Dict[str, MOTResult]:
-    """MOT metrics per class name (classes without GT are absent)."""
+                 classes: Seq[str] = CLASSES, cutoffs: np.ndarray = MOT_CUTOFFS,
+                 pairs: Dict[int, tuple] = None) -> Dict[str, MOTResult]:
+    """MOT metrics per class name (classes without GT are absent); ``pairs`` as in
+    :func:`~.detection.evaluate_detection`."""
     thresholds = dict(DEFAULT_IOU if thresholds is None else thresholds)
     results = {}
     for label, name in enumerate(classes):
         num_gt = int(((gt.labels == label) & (gt.num_points != 0)).sum())
         if num_gt == 0:
             continue
-        seqs = _frames(gt, pred, label)
+        seqs = _frames(gt, pred, label, pairs[label] if pairs else None)
         best = None
         for cutoff in cutoffs:
             misses, fps, mism, matches, dist = _count(seqs, float(cutoff), thresholds[name])

@@ -96,5 +96,5 @@ def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
         det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes, pairs=pairs),
         det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes, pairs=pairs),
         inspection=evaluate_inspection(gt, pred, classes, pairs=pairs),
-        mot=evaluate_mot(gt, pred, classes=classes) if with_mot else None,
+        mot=evaluate_mot(gt, pred, classes=classes, pairs=pairs) if with_mot else None,
         classes=tuple(classes))

@@ -5,6 +5,7 @@ _base_ = ['../_base_/track_refiner.py']
 
 max_points_per_track = 4096
 min_train_observed = 5
+low_observed_keep = 0.3
 max_epochs = 3
 lr = 2e-3
 
@@ -12,7 +13,8 @@ model = dict(
     backbone=dict(voxel_size=[0.4, 0.4, 0.4], base_channels=16,
                   encoder_channels=((16,), (32, 32), (64, 64)),
                   decoder_channels=((64, 64, 32), (32, 32, 32), (32, 32, 32)), out_channels=32),
-    head=dict(channels=64, num_blocks=6, mlp_channels=(128, 128), max_points_per_roi=128))
+    head=dict(channels=64, num_blocks=6, mlp_channels=(128, 128), max_points_per_roi=64,
+              track_context=dict(type='TrackTemporalContext', channels=64, window=8)))
 
 train_pipeline = [
     dict(type='TrackPointSample', max_points=max_points_per_track),
@@ -27,6 +29,7 @@ test_pipeline = [dict(type='TrackPointSample', max_points=max_points_per_track),
                  dict(type='PackTrackInputs')]
 train_dataloader = dict(batch_size=8, num_workers=1,
                         dataset=dict(pipeline=train_pipeline, min_observed=min_train_observed,
+                                     low_observed_keep=low_observed_keep, cache_size=8,
                                      repeat_factors=dict(Cyclist=2)))
 val_dataloader = dict(batch_size=16, dataset=dict(pipeline=test_pipeline))
 test_dataloader = val_dataloader

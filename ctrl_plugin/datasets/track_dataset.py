@@ -47,6 +47,10 @@ class TrackDataset(BaseDataset):
         skip_empty: drop tracks without any point.
         min_observed: drop tracks with fewer observed (detector-matched) proposals than this
             (0: keep all) — tracks born from one false positive have a single observation.
+        low_observed_keep: fraction of the tracks below ``min_observed`` kept anyway
+            (training only, drawn once with ``sample_seed``): they are the refiner's
+            negatives — at test time every track is refined, false-positive-born ones included.
+        sample_seed: seed of that draw.
         cache_size: open database files kept in memory per worker.
     """
 
@@ -56,12 +60,17 @@ class TrackDataset(BaseDataset):
                  data_root: str = '', classes: Seq[str] = CLASSES, test_mode: bool = False,
                  max_length: Optional[int] = None,
                  repeat_factors: Optional[Dict[str, int]] = None, skip_empty: bool = False,
-                 min_observed: int = 0, cache_size: int = 4, **kwargs) -> None:
+                 min_observed: int = 0, low_observed_keep: float = 0.0, sample_seed: int = 0,
+                 cache_size: int = 4, **kwargs) -> None:
         self.keep_classes = [CLASSES.index(c) for c in classes]
         self.max_length = max_length
         self.repeat_factors = dict(repeat_factors or {})
         self.skip_empty = skip_empty
         self.min_observed = min_observed
+        if not 0.0 <= low_observed_keep <= 1.0:
+            raise ValueError(f'TrackDataset: low_observed_keep must be in [0, 1], got '
+                             f'{low_observed_keep}')
+        self.low_observed_keep, self.sample_seed = float(low_observed_keep), int(sample_seed)
         self.cache_size = cache_size
         self._cache: 'OrderedDict[str, TrackDatabase]' = OrderedDict()
         scope = None if DefaultScope.get_current_instance() else 'mmdet3d'
@@ -79,14 +88,17 @@ class TrackDataset(BaseDataset):
             manifest = json.load(fh)
         root = os.path.dirname(os.path.abspath(self.ann_file))
         out = []
+        rng = np.random.default_rng(self.sample_seed)
         for item in manifest['sequences']:
             path = os.path.join(root, item['file'])
             summary = TrackDatabase(path).summary()
             for k, (label, frames, points, observed) in enumerate(zip(
                     summary['label'], summary['frames'], summary['points'],
                     summary['observed'])):
-                if int(label) not in self.keep_classes or (self.skip_empty and points == 0) \
-                        or observed < self.min_observed:
+                if int(label) not in self.keep_classes or (self.skip_empty and points == 0):
+                    continue
+                if observed < self.min_observed and (self.test_mode or not (
+                        rng.random() < self.low_observed_keep)):
                     continue
                 pieces = [(0, int(frames))]
                 if self.max_length and frames > self.max_length:

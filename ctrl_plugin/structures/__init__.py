@@ -1,4 +1,5 @@
 """Documented containers: frames, sequences, GT instances, tracks (invariants checked)."""
+from .det3d_samples import trackset_to_det3d_samples
 from .detections import FrameDetections, SequenceDetections
 from .instances import LEVEL_2_MAX_POINTS, GTInstances, difficulty_from_points
 from .sequence import DEFAULT_CLASSES, FrameRecord, Sequence
@@ -6,4 +7,4 @@ from .track import FrameTracks, Track, TrackSet, TrackSource
 
 __all__ = ['FrameDetections', 'SequenceDetections', 'LEVEL_2_MAX_POINTS', 'GTInstances',
            'difficulty_from_points', 'DEFAULT_CLASSES', 'FrameRecord', 'Sequence',
-           'FrameTracks', 'Track', 'TrackSet', 'TrackSource']
+           'FrameTracks', 'Track', 'TrackSet', 'TrackSource', 'trackset_to_det3d_samples']

@@ -112,3 +112,27 @@ def test_empty_class_selection_is_a_clear_error(tiny_track_db, tmp_path):
     manifest, _ = tiny_track_db
     with pytest.raises(ValueError, match="no track of classes"):
         DATASETS.build(dict(type='TrackDataset', ann_file=str(manifest), min_observed=99))
+
+
+def test_low_observed_tracks_are_sampled_as_negatives(tiny_track_db, tmp_path):
+    """Tracks below ``min_observed`` are dropped, all kept (keep = 1) or a seeded fraction
+    kept (keep = 0.5); test mode never samples them."""
+    manifest, _ = tiny_track_db
+    many = json.loads(manifest.read_text())
+    entry = many['sequences'][0]
+    many['sequences'] = [dict(entry, name=f'copy{i}') for i in range(20)]  # 60 tracks
+    big = manifest.parent / 'many.json'
+    big.write_text(json.dumps(many))
+
+    def build(**kw):
+        return DATASETS.build(dict(type='TrackDataset', ann_file=str(big), **kw))
+
+    assert len(build()) == 60
+    assert len(build(min_observed=99, low_observed_keep=1.0)) == 60
+    with pytest.raises(ValueError, match='no track'):
+        build(min_observed=99, low_observed_keep=1.0, test_mode=True)
+    half = [len(build(min_observed=99, low_observed_keep=0.5, sample_seed=s)) for s in (0, 1)]
+    assert all(15 <= n <= 45 for n in half), half
+    assert len(build(min_observed=99, low_observed_keep=0.5, sample_seed=0)) == half[0]
+    with pytest.raises(ValueError, match='low_observed_keep'):
+        build(low_observed_keep=1.5)

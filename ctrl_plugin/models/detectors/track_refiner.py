@@ -49,7 +49,8 @@ class TrackRefiner(Base3DDetector):
         point_feats = self.extract_feat(inputs)
         return self.head(point_feats, inputs['points'][:, :3], inputs['point_batch'],
                          inputs['point_frame'], inputs['proposals'], inputs['proposal_batch'],
-                         inputs['proposal_frame'], inputs['proposal_scores'])
+                         inputs['proposal_frame'], inputs['proposal_scores'],
+                         inputs.get('proposal_source'))
 
     def loss(self, inputs: Dict[str, torch.Tensor], data_samples=None) -> dict:
         """Head losses of a batch with targets (``AssignTrackTargets`` in the pipeline)."""

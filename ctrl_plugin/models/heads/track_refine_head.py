@@ -14,8 +14,14 @@ concatenated back) are followed by a final max-pool and two MLPs: a classificati
 (target: the assigner's soft ``q``, binary cross entropy) and the box residual
 (:mod:`~ctrl_plugin.models.task_modules.box_coder`, L1 on positive proposals).
 ``loss = cls_weight · L_cls + reg_weight · L_reg`` (paper: 1 and 2).
+
+Optional ``track_context`` (our extension, off by default = the paper's head): a module such
+as :class:`~ctrl_plugin.models.heads.TrackTemporalContext` whose output is concatenated to
+each proposal embedding before the two MLPs, so that a proposal's score and box also read the
+neighbouring proposals of its track. The last regression layer starts near zero (refined box ≈
+proposal at initialisation).
 """
-from typing import Dict, NamedTuple
+from typing import Dict, NamedTuple, Optional
 from typing import Sequence as Seq
 
 import torch
@@ -80,12 +86,15 @@ class TrackRefineHead(BaseModule):
         max_points_per_roi: pairs kept per proposal.
         cls_weight, reg_weight: loss weights (paper: 1, 2).
         dropout: dropout of the MLPs.
+        track_context: optional config of a context module (``MODELS``) built with
+            ``in_channels=channels``; ``None``: the paper's head.
     """
 
     def __init__(self, *, in_channels: int, channels: int = 128, num_blocks: int = 6,
                  mlp_channels: Seq[int] = (256, 256), roi_margin: float = 0.5,
                  max_points_per_roi: int = 512, cls_weight: float = 1.0, reg_weight: float = 2.0,
-                 dropout: float = 0.1, init_cfg=None) -> None:
+                 dropout: float = 0.1, track_context: Optional[dict] = None,
+                 init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
         self.roi_margin, self.max_points = roi_margin, max_points_per_roi
         self.cls_weight, self.reg_weight = cls_weight, reg_weight
@@ -96,9 +105,14 @@ class TrackRefineHead(BaseModule):
                                              nn.ReLU()))
             c_in = 2 * channels
         self.embed_channels = channels
+        self.track_context = None
+        c_head = channels
+        if track_context is not None:
+            self.track_context = MODELS.build(dict(track_context, in_channels=channels))
+            c_head += self.track_context.out_channels
 
         def mlp(out: int) -> nn.Sequential:
-            layers, c = [], channels
+            layers, c = [], c_head
             for h in mlp_channels:
                 layers += [nn.Linear(c, h), nn.LayerNorm(h), nn.GELU(), nn.Dropout(dropout)]
                 c = h
@@ -106,12 +120,18 @@ class TrackRefineHead(BaseModule):
 
         self.cls_mlp = mlp(1)
         self.reg_mlp = mlp(7)
+        nn.init.normal_(self.reg_mlp[-1].weight, std=1e-3)
+        nn.init.zeros_(self.reg_mlp[-1].bias)
 
     def forward(self, point_feats: torch.Tensor, xyz: torch.Tensor, point_batch: torch.Tensor,
                 point_frame: torch.Tensor, proposals: torch.Tensor,
                 proposal_batch: torch.Tensor, proposal_frame: torch.Tensor,
-                proposal_scores: torch.Tensor) -> Dict[str, torch.Tensor]:
-        """``{'cls_logit': (F,), 'reg_delta': (F, 7), 'num_points': (F,)}``."""
+                proposal_scores: torch.Tensor,
+                proposal_source: Optional[torch.Tensor] = None) -> Dict[str, torch.Tensor]:
+        """``{'cls_logit': (F,), 'reg_delta': (F, 7), 'num_points': (F,)}``.
+
+        ``proposal_source (F,)``: :class:`~ctrl_plugin.structures.TrackSource` values (read
+        by the track context only; missing = all observed)."""
         num = proposals.shape[0]
         pairs = group_points(xyz, point_batch, proposals, proposal_batch, self.roi_margin,
                              self.max_points)
@@ -132,6 +152,12 @@ class TrackRefineHead(BaseModule):
             pooled = _segment_max(h, ri, num) if ri.numel() else pooled
             x = torch.cat([h, pooled[ri]], dim=1)
         counts = torch.bincount(ri, minlength=num)
+        if self.track_context is not None:
+            observed = (torch.zeros_like(proposal_frame) if proposal_source is None
+                        else proposal_source) == 0
+            ctx = self.track_context(pooled, proposals, proposal_batch, proposal_frame,
+                                     proposal_scores, observed)
+            pooled = torch.cat([pooled, ctx], dim=1)
         return dict(cls_logit=self.cls_mlp(pooled).squeeze(1), reg_delta=self.reg_mlp(pooled),
                     num_points=counts)
 

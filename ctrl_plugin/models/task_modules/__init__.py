@@ -1,7 +1,9 @@
 """Task utilities of the refiner: label assigners (``TASK_UTILS``) and their pure code."""
 from .assignment import AssignResult, assign_object_centric, assign_track, soft_target, track_iou
 from .object_centric_assigner import ObjectCentricAssigner
+from .temporal_neighbours import NeighbourPairs, relative_boxes, temporal_neighbours
 from .track_centric_assigner import TrackCentricAssigner
 
 __all__ = ['AssignResult', 'assign_object_centric', 'assign_track', 'soft_target', 'track_iou',
-           'ObjectCentricAssigner', 'TrackCentricAssigner']
+           'ObjectCentricAssigner', 'TrackCentricAssigner', 'NeighbourPairs', 'relative_boxes',
+           'temporal_neighbours']

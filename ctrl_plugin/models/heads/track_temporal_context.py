@@ -1,0 +1,72 @@
+"""TrackTemporalContext: per proposal, what the neighbouring proposals of its track say.
+
+An extension of the paper's head (which sees other frames only through their points): for
+proposal ``i`` it reads the ``2·window + 1`` proposals around it in its track (positions
+``i − window … i + window``), each described by the neighbour's pooled point embedding
+(projected), its box coded relative to proposal ``i`` (the regression target's space, see
+:func:`~ctrl_plugin.models.task_modules.temporal_neighbours.relative_boxes`), the frame gap
+``0.1 · Δframe``, its score and whether the tracker observed it (a detection) or predicted it.
+A shared MLP runs on every pair; mean- and max-pooling over the neighbours, plus the max over
+the whole track of the projected embeddings, form the context ``(F, 3 · channels)`` that the
+head's classification and regression MLPs read next to the proposal's own embedding.
+Mean-pooling makes temporal averaging of boxes (what smoothing does) a linear function of
+the inputs; the track-wide max tells a proposal whether its track was ever well observed.
+"""
+import torch
+from mmdet3d.registry import MODELS
+from mmengine.model import BaseModule
+from torch import nn
+
+from ..task_modules.temporal_neighbours import relative_boxes, temporal_neighbours
+
+_PAIR_GEOMETRY = 9 + 4  # relative box (9), frame gap, score, observed flag, is-self flag
+
+
+def _segment_reduce(x: torch.Tensor, index: torch.Tensor, size: int, reduce: str):
+    out = x.new_zeros((size, x.shape[1]))
+    return out.scatter_reduce(0, index[:, None].expand_as(x), x, reduce=reduce,
+                              include_self=False)
+
+
+@MODELS.register_module()
+class TrackTemporalContext(BaseModule):
+    """Temporal context of proposals within their tracks (see module docstring).
+
+    Args:
+        in_channels: channels of the proposal embeddings (the head's PointNet output).
+        channels: width of the pair MLP; the output has ``3 · channels``.
+        window: neighbours on each side, in proposal positions (≈ frames) of the track.
+    """
+
+    def __init__(self, *, in_channels: int, channels: int = 64, window: int = 8,
+                 init_cfg=None) -> None:
+        super().__init__(init_cfg=init_cfg)
+        self.window = int(window)
+        self.project = nn.Linear(in_channels, channels)
+        self.pair_mlp = nn.Sequential(
+            nn.Linear(channels + _PAIR_GEOMETRY, channels), nn.LayerNorm(channels), nn.ReLU(),
+            nn.Linear(channels, channels), nn.LayerNorm(channels), nn.ReLU())
+        self.out_channels = 3 * channels
+
+    def forward(self, embed: torch.Tensor, proposals: torch.Tensor,
+                proposal_batch: torch.Tensor, proposal_frame: torch.Tensor,
+                proposal_scores: torch.Tensor, proposal_observed: torch.Tensor) -> torch.Tensor:
+        """``(F, 3 · channels)`` context of ``F`` proposals with embeddings ``(F, C)``."""
+        num = embed.shape[0]
+        if num == 0:
+            return embed.new_zeros((0, self.out_channels))
+        pairs = temporal_neighbours(proposal_batch, self.window)
+        c, n = pairs.centre, pairs.neighbour
+        proj = self.project(embed)
+        geo = torch.cat([
+            relative_boxes(proposals.detach(), c, n),
+            0.1 * (proposal_frame[n] - proposal_frame[c]).to(embed.dtype)[:, None],
+            proposal_scores[n][:, None], proposal_observed[n].to(embed.dtype)[:, None],
+            (pairs.step == 0).to(embed.dtype)[:, None]], dim=1)
+        h = self.pair_mlp(torch.cat([proj[n], geo], dim=1))
+        counts = torch.bincount(c, minlength=num).clamp(min=1).to(h.dtype)[:, None]
+        mean = _segment_reduce(h, c, num, 'sum') / counts
+        peak = _segment_reduce(h, c, num, 'amax')
+        tracks = int(proposal_batch.max()) + 1
+        track_max = _segment_reduce(proj, proposal_batch, tracks, 'amax')[proposal_batch]
+        return torch.cat([mean, peak, track_max], dim=1)

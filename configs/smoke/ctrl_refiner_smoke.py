@@ -9,7 +9,7 @@ model = dict(
                   encoder_channels=((8,), (16, 16)), decoder_channels=((16, 16, 16), (8, 8, 8)),
                   out_channels=8),
     head=dict(channels=16, num_blocks=2, mlp_channels=(16,), max_points_per_roi=64,
-              dropout=0.0))
+              dropout=0.0, track_context=dict(type='TrackTemporalContext', channels=8, window=2)))
 train_dataloader = dict(batch_size=2, num_workers=0, persistent_workers=False,
                         dataset=dict(repeat_factors=dict()))
 val_dataloader = dict(batch_size=2, num_workers=0, persistent_workers=False)

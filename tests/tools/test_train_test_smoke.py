@@ -34,3 +34,36 @@ def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
     assert 'refine/Car/L2_3D_APH' in metrics and 0.0 <= metrics['refine/Car/L2_3D_APH'] <= 1.0
     refined = TrackSet.load(tmp_path / 'refined' / 'tiny.npz')
     assert len(refined) >= 1 and refined.num_frames == 12
+    check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path)
+
+
+def check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path):
+    """bench_refiner (quality and speed) and the main job's comparison table on the smoke
+    model: the tables print, a missed target exits 1."""
+    import contextlib
+    import io
+    evaluate = load_tool('evaluate')
+    assert evaluate.main(['--gt', str(seq_root), '--pred', str(tmp_path / 'refined'),
+                          '--json', str(tmp_path / 'refined.json')]) == 0
+    spec = importlib.util.spec_from_file_location('bench_refiner',
+                                                  REPO / 'benchmarks' / 'bench_refiner.py')
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    js = str(tmp_path / 'refined.json')
+
+    def run(fn, argv):
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            rc = fn(argv)
+        return rc, buf.getvalue()
+
+    # the same file as tracker and refined output: a gain of 0 misses the +5 target
+    rc, out = run(bench.main, ['quality', '--tracks', js, '--refined', js])
+    assert rc == 1 and '+0.00 (NO)' in out
+    rc, out = run(bench.main, ['speed', config, str(ckpt), '--manifest', str(manifest),
+                               '--threads', '1', '--train-iters', '1'])
+    assert rc == 0, out
+    assert 'parameters' in out and 'tracks/s' in out and 'peak resident memory' in out
+    rc, out = run(load_tool('compare_results').main, ['--stage', f'tracks={js}', '--stage',
+                                                     f'refined={js}', '--reference', 'tracks'])
+    assert rc == 0 and 'Cyclist' in out and '+0.00' in out

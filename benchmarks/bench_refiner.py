@@ -1,0 +1,171 @@
+"""Track-centric refiner: quality against the tracker, and speed / size / memory on CPU.
+
+Quality (from the metric JSONs that ``tools/evaluate.py --json`` writes)::
+
+    python benchmarks/bench_refiner.py quality --tracks work_dirs/main/tracks/val_eval.json \
+        --refined work_dirs/main/refined/val_eval.json \
+        [--smoothing work_dirs/main/smoothed/val_eval.json]
+
+Target (issue 6): refined tracks beat the tracker output by >= +5 vehicle (Car) L2 APH and
+raise the Car H-TP. Every class is printed, and the smoothing baseline when given.
+
+Speed::
+
+    python benchmarks/bench_refiner.py speed configs/synthetic/ctrl_refiner_synthetic.py \
+        work_dirs/main/refiner/epoch_2.pth --manifest work_dirs/main/trackdata/val/manifest.json \
+        --sequence synth_01001 [--threads 2] [--train-iters 5]
+
+Refines one sequence end to end (database read, test pipeline, collate, forward in batches
+of the config's test batch size, results to numpy) for the 150 longest tracks and for all
+tracks. Target: the 150-track case < 60 s with ``--threads 2`` (2 CPU cores). Also prints the
+model's parameters and size, peak resident memory of the process, and, with
+``--train-iters``, the training throughput (tracks/s) on the config's training pipeline.
+Exits 1 when a target is missed.
+"""
+import argparse
+import json
+import resource
+import sys
+import time
+
+QUALITY_GAIN = 5.0  # Car L2 APH points over the tracker
+SPEED_TARGET_S = 60.0
+SPEED_TRACKS = 150
+
+
+def quality(args) -> bool:
+    """Print the per-class comparison; True when the Car targets hold."""
+    stages = [('tracks', args.tracks), ('refined', args.refined)]
+    if args.smoothing:
+        stages.insert(1, ('smoothing', args.smoothing))
+    metrics = {}
+    for name, path in stages:
+        with open(path) as fh:
+            metrics[name] = json.load(fh)
+    print(f'{"class":<12}{"stage":<11}{"L2 APH":>8}{"Δ tracks":>10}{"L2 strict":>10}'
+          f'{"H-FP%":>8}{"H-TP%":>8}')
+    def cell(m, key, scale, width, sign=''):
+        v = m.get(key)
+        return f'{"n/a":>{width}}' if v is None else f'{scale * v:>{sign}{width}.2f}'
+
+    for cls in ('Car', 'Pedestrian', 'Cyclist'):
+        for name, _ in stages:
+            m, t = metrics[name], metrics['tracks']
+            aph = f'{cls}/L2_3D_APH'
+            gain = {aph: m[aph] - t[aph]} if aph in m and aph in t else {}
+            print(f'{cls:<12}{name:<11}{cell(m, aph, 100, 8)}{cell(gain, aph, 100, 10, "+")}'
+                  f'{cell(m, f"{cls}/L2_3D_AP_strict", 100, 10)}{cell(m, f"{cls}/H-FP_%", 1, 8)}'
+                  f'{cell(m, f"{cls}/H-TP_%", 1, 8)}')
+    r, t = metrics['refined'], metrics['tracks']
+    gain = 100 * (r['Car/L2_3D_APH'] - t['Car/L2_3D_APH'])
+    htp = r.get('Car/H-TP_%', 0.0) > t.get('Car/H-TP_%', 0.0)
+    print(f'target: Car L2 APH +{QUALITY_GAIN:.0f} over the tracker -> {gain:+.2f} '
+          f'({"yes" if gain >= QUALITY_GAIN else "NO"}); Car H-TP raised -> '
+          f'{"yes" if htp else "NO"}')
+    return gain >= QUALITY_GAIN and htp
+
+
+def _build(config: str, checkpoint: str, manifest: str):
+    from mmdet3d.registry import DATASETS, MODELS
+    from mmengine.registry import init_default_scope
+    from mmengine.runner import load_checkpoint
+
+    from ctrl_plugin.apis.config import load_config
+    cfg = load_config(config)
+    init_default_scope('mmdet3d')
+    model = MODELS.build(cfg.model)
+    load_checkpoint(model, checkpoint, map_location='cpu', logger='silent')
+    model.eval()
+    ds_cfg = dict(cfg.test_dataloader.dataset, ann_file=manifest)
+    return cfg, model, DATASETS.build(ds_cfg)
+
+
+def speed(args) -> bool:
+    """Time refining one sequence; True when the 150-track case is under target."""
+    import torch
+
+    from ctrl_plugin.datasets.transforms import collate_tracks
+    torch.set_num_threads(args.threads)
+    cfg, model, ds = _build(args.config, args.checkpoint, args.manifest)
+    params = sum(p.numel() for p in model.parameters())
+    print(f'model: {params / 1e6:.2f} M parameters, {params * 4 / 2 ** 20:.1f} MiB float32; '
+          f'{args.threads} thread(s)')
+    entries = [i for i in range(len(ds)) if ds.get_data_info(i)['sequence_name'] ==
+               args.sequence] if args.sequence else list(range(len(ds)))
+    if not entries:
+        raise SystemExit(f'--sequence {args.sequence}: no track of it in {args.manifest}')
+    length = {i: len(ds.get_data_info(i)['proposal_frame']) for i in entries}
+    longest = sorted(entries, key=lambda i: -length[i])[:SPEED_TRACKS]
+    batch = int(cfg.test_dataloader.get('batch_size', 32))
+    print(f'{"case":<14}{"tracks":>7}{"proposals":>10}{"seconds":>9}{"tracks/s":>9}')
+    ok = True
+    for name, idx in ((f'{SPEED_TRACKS} longest', longest), ('all tracks', entries)):
+        start = time.perf_counter()
+        with torch.no_grad():
+            for s in range(0, len(idx), batch):
+                data = model.data_preprocessor(collate_tracks([ds[i] for i in idx[s:s + batch]]),
+                                               False)
+                model.predict(**data)
+        sec = time.perf_counter() - start
+        print(f'{name:<14}{len(idx):>7}{sum(length[i] for i in idx):>10}{sec:>9.2f}'
+              f'{len(idx) / sec:>9.1f}')
+        if name.endswith('longest'):
+            ok = sec < SPEED_TARGET_S
+    if args.train_iters:
+        _train_throughput(cfg, model, args.train_iters)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20
+    print(f'peak resident memory: {peak:.2f} GiB')
+    print(f'target: refine {SPEED_TARGET_S:.0f} s for ~{SPEED_TRACKS} tracks -> '
+          f'{"yes" if ok else "NO"}')
+    return ok
+
+
+def _train_throughput(cfg, model, iters: int) -> None:
+    import torch
+    from mmdet3d.registry import DATASETS
+
+    from ctrl_plugin.datasets.transforms import collate_tracks
+    ds = DATASETS.build(cfg.train_dataloader.dataset)
+    bs = int(cfg.train_dataloader.batch_size)
+    model.train()
+    optim = torch.optim.AdamW(model.parameters(), lr=1e-4)
+    gen = torch.Generator().manual_seed(0)
+    order = torch.randperm(len(ds), generator=gen).tolist()
+    seen, start = 0, None
+    for it in range(iters + 1):  # the first iteration (file opening) is not timed
+        if it == 1:
+            start = time.perf_counter()
+        data = model.data_preprocessor(collate_tracks(
+            [ds[i] for i in order[it * bs:(it + 1) * bs]]), True)
+        optim.zero_grad()
+        sum(model.loss(**data).values()).backward()
+        optim.step()
+        seen += bs if it else 0
+    sec = time.perf_counter() - start
+    print(f'training: {seen / sec:.2f} tracks/s ({sec / iters:.2f} s per batch of {bs}, data '
+          f'loading included, one process)')
+    model.eval()
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    sub = parser.add_subparsers(dest='mode', required=True)
+    q = sub.add_parser('quality')
+    q.add_argument('--tracks', required=True)
+    q.add_argument('--refined', required=True)
+    q.add_argument('--smoothing')
+    s = sub.add_parser('speed')
+    s.add_argument('config')
+    s.add_argument('checkpoint')
+    s.add_argument('--manifest', required=True)
+    s.add_argument('--sequence')
+    s.add_argument('--threads', type=int, default=2)
+    s.add_argument('--train-iters', type=int, default=0)
+    args = parser.parse_args(argv)
+    ok = quality(args) if args.mode == 'quality' else speed(args)
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

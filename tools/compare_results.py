@@ -1,0 +1,82 @@
+"""Print one table comparing pipeline stages from the metric JSON files of
+``tools/evaluate.py --json`` (flat ``<Class>/<metric>`` keys: fractions in [0, 1], except the
+``*_%`` inspection keys, already percentages). Everything is printed in percent.
+
+Example::
+
+    python tools/compare_results.py --stage "base detections=work_dirs/main/dets/val_eval.json" \
+        --stage "tracks=work_dirs/main/tracks/val_eval.json" \
+        --stage "refined=work_dirs/main/refined/val_eval.json" --reference tracks
+"""
+import argparse
+import json
+import os
+import sys
+
+COLUMNS = (('L1 AP', 'L1_3D_AP'), ('L1 APH', 'L1_3D_APH'), ('L2 AP', 'L2_3D_AP'),
+           ('L2 APH', 'L2_3D_APH'), ('L2 strict', 'L2_3D_AP_strict'), ('T-FN%', 'T-FN_%'),
+           ('H-FP%', 'H-FP_%'), ('H-TP%', 'H-TP_%'), ('MOTA', 'MOTA'))
+CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--stage', action='append', required=True, metavar='NAME=JSON',
+                        help='a stage and its metric JSON (repeat, in pipeline order)')
+    parser.add_argument('--reference', help='stage to print L2 APH differences against')
+    parser.add_argument('--title', default='pipeline stages, L1/L2 3D AP/APH (%)')
+    return parser.parse_args(argv)
+
+
+def load_stages(specs):
+    """``[(name, metrics)]``; a clear error names a malformed spec or a missing file."""
+    stages = []
+    for spec in specs:
+        name, sep, path = spec.partition('=')
+        if not sep or not name or not path:
+            raise SystemExit(f'--stage {spec!r}: expected NAME=path/to/metrics.json')
+        if not os.path.isfile(path):
+            raise SystemExit(f'--stage {name}: {path} does not exist (run tools/evaluate.py '
+                             f'--json {path} first)')
+        with open(path) as fh:
+            stages.append((name, json.load(fh)))
+    return stages
+
+
+def table(stages, reference=None, title='') -> str:
+    """The comparison table as text (``n/a`` where a stage lacks a metric)."""
+    ref = dict(stages).get(reference) if reference else None
+    width = max(len(n) for n, _ in stages) + 2
+    head = f'{"class":<12}{"stage":<{width}}' + ''.join(f'{c:>10}' for c, _ in COLUMNS)
+    if ref is not None:
+        head += f'{"ΔL2 APH":>10}'
+    lines = [title, head, '-' * len(head)]
+    for cls in CLASSES:
+        for name, metrics in stages:
+            row = f'{cls:<12}{name:<{width}}'
+            for _, key in COLUMNS:
+                v = metrics.get(f'{cls}/{key}')
+                scale = 1.0 if key.endswith('_%') else 100.0
+                row += f'{"n/a":>10}' if v is None else f'{scale * v:>10.2f}'
+            if ref is not None:
+                a, b = metrics.get(f'{cls}/L2_3D_APH'), ref.get(f'{cls}/L2_3D_APH')
+                row += f'{"n/a":>10}' if a is None or b is None else f'{100 * (a - b):>+10.2f}'
+            lines.append(row)
+        lines.append('')
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    args = parse_args(argv)
+    stages = load_stages(args.stage)
+    if args.reference and args.reference not in dict(stages):
+        raise SystemExit(f'--reference {args.reference!r} is not one of the stages '
+                         f'{[n for n, _ in stages]}')
+    print(table(stages, args.reference, args.title))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -21,7 +21,11 @@ train_pipeline = [
     dict(type='TrackGlobalRotScaleTrans', rot_range=(-0.78, 0.78), scale_range=(0.95, 1.05),
          z_shift=0.2),
     dict(type='TrackRandomFlip', flip_x=0.5, flip_y=0.5),
-    dict(type='TrackProposalJitter'),
+    # half the paper's jitter on half the proposals: with a short CPU schedule the paper's
+    # (every proposal, up to 0.2 l) teaches coarse corrections only, and the refined boxes end
+    # up worse than the tracker's (measured, see README)
+    dict(type='TrackProposalJitter', centre=(0.1, 0.1, 0.05), size_lw=(0.9, 1.1),
+         size_h=(0.95, 1.05), yaw=0.1, prob=0.5),
     dict(type='AssignTrackTargets', assigner=dict(type='TrackCentricAssigner')),
     dict(type='PackTrackInputs'),
 ]

@@ -79,3 +79,18 @@ def test_jitter_bounds_and_gt_untouched():
     dyaw = np.angle(np.exp(1j * (b[:, 6] - base[:, 6])))
     assert np.abs(dyaw).max() <= 0.2 + 1e-9 and np.abs(dyaw).std() > 0.05
     np.testing.assert_allclose(out['gt_boxes'], sample()['gt_boxes'])
+
+
+def test_proposal_jitter_probability():
+    """prob = 0 leaves every proposal, prob = 0.5 about half; bad prob is a clear error."""
+    boxes = np.tile([[1.0, 2.0, 0.0, 4.0, 2.0, 1.5, 0.3]], (400, 1))
+    np.random.seed(0)
+    same = TRANSFORMS.build(dict(type='TrackProposalJitter', prob=0.0))(
+        dict(proposals=boxes.copy()))['proposals']
+    np.testing.assert_array_equal(same, boxes)
+    half = TRANSFORMS.build(dict(type='TrackProposalJitter', prob=0.5))(
+        dict(proposals=boxes.copy()))['proposals']
+    moved = np.any(half != boxes, axis=1).mean()
+    assert 0.4 < moved < 0.6
+    with pytest.raises(ValueError, match='prob'):
+        TRANSFORMS.build(dict(type='TrackProposalJitter', prob=2.0))

@@ -38,12 +38,29 @@ def test_context_from_config_shapes_and_track_independence():
     ctx = MODELS.build(dict(type='TrackTemporalContext', in_channels=16, channels=8, window=3))
     one = ctx(*context_inputs(1))
     two = ctx(*context_inputs(2))
-    assert one.shape == (12, 24) and two.shape == (24, 24)
+    assert one.features.shape == (12, 24) and two.features.shape == (24, 24)
+    assert one.box_mean.shape == (12, 18)
     # another track in the batch does not change the first track's context
-    torch.testing.assert_close(two[:12], one)
-    assert ctx(torch.zeros(0, 16), torch.zeros(0, 7), torch.zeros(0, dtype=torch.int64),
-               torch.zeros(0, dtype=torch.int64), torch.zeros(0),
-               torch.zeros(0, dtype=torch.bool)).shape == (0, 24)
+    torch.testing.assert_close(two.features[:12], one.features)
+    torch.testing.assert_close(two.box_mean[:12], one.box_mean)
+    empty = ctx(torch.zeros(0, 16), torch.zeros(0, 7), torch.zeros(0, dtype=torch.int64),
+                torch.zeros(0, dtype=torch.int64), torch.zeros(0), torch.zeros(0, dtype=torch.bool))
+    assert empty.features.shape == (0, 24) and empty.box_mean.shape == (0, 18)
+
+
+def test_box_mean_is_the_neighbours_average_offset():
+    """Proposals of a static object at x = 0, 1, 0, 1, ... (BEV diagonal 5 m): the mean
+    relative box of the others is the average x offset / 5, for all and observed ones."""
+    ctx = MODELS.build(dict(type='TrackTemporalContext', in_channels=4, channels=4, window=1))
+    boxes = torch.tensor([[float(i % 2), 0, 0, 4.0, 3.0, 1.5, 0.0] for i in range(4)])
+    observed = torch.tensor([True, True, False, True])
+    out = ctx(torch.zeros(4, 4), boxes, torch.zeros(4, dtype=torch.int64), torch.arange(4),
+              torch.full((4,), 0.5), observed)
+    # proposal 1 (x = 1): neighbours 0 and 2 at x = 0 -> mean dx = -1 / 5; observed: only 0
+    torch.testing.assert_close(out.box_mean[1, 0], torch.tensor(-0.2))
+    torch.testing.assert_close(out.box_mean[1, 9], torch.tensor(-0.2))
+    # proposal 3: its only neighbour (2) is not observed -> observed mean 0
+    torch.testing.assert_close(out.box_mean[3, [0, 9]], torch.tensor([-0.2, 0.0]))
 
 
 def test_refiner_with_track_context_trains_every_parameter():

@@ -18,8 +18,9 @@ concatenated back) are followed by a final max-pool and two MLPs: a classificati
 Optional ``track_context`` (our extension, off by default = the paper's head): a module such
 as :class:`~ctrl_plugin.models.heads.TrackTemporalContext` whose output is concatenated to
 each proposal embedding before the two MLPs, so that a proposal's score and box also read the
-neighbouring proposals of its track. The last regression layer starts near zero (refined box ≈
-proposal at initialisation).
+neighbouring proposals of its track; a linear map of its ``box_mean`` (zero at
+initialisation) is added to the box residual. The last regression layer starts near zero
+(refined box ≈ proposal at initialisation).
 """
 from typing import Dict, NamedTuple, Optional
 from typing import Sequence as Seq
@@ -105,11 +106,14 @@ class TrackRefineHead(BaseModule):
                                              nn.ReLU()))
             c_in = 2 * channels
         self.embed_channels = channels
-        self.track_context = None
+        self.track_context = self.box_skip = None
         c_head = channels
         if track_context is not None:
             self.track_context = MODELS.build(dict(track_context, in_channels=channels))
             c_head += self.track_context.out_channels
+            self.box_skip = nn.Linear(self.track_context.box_channels, 7)
+            nn.init.zeros_(self.box_skip.weight)
+            nn.init.zeros_(self.box_skip.bias)
 
         def mlp(out: int) -> nn.Sequential:
             layers, c = [], c_head
@@ -157,7 +161,10 @@ class TrackRefineHead(BaseModule):
                         else proposal_source) == 0
             ctx = self.track_context(pooled, proposals, proposal_batch, proposal_frame,
                                      proposal_scores, observed)
-            pooled = torch.cat([pooled, ctx], dim=1)
+            feat = torch.cat([pooled, ctx.features], dim=1)
+            return dict(cls_logit=self.cls_mlp(feat).squeeze(1),
+                        reg_delta=self.reg_mlp(feat) + self.box_skip(ctx.box_mean),
+                        num_points=counts)
         return dict(cls_logit=self.cls_mlp(pooled).squeeze(1), reg_delta=self.reg_mlp(pooled),
                     num_points=counts)
 

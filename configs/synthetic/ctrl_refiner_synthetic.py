@@ -1,12 +1,14 @@
-# The refiner sized for the synthetic bench on 2 CPU cores, <= 30 min of training (see README):
-# smaller channels, 0.4 m voxels, at most 4096 points per track, training on tracks with at
-# least 5 observed proposals (most others are tracks born from one false positive), 3 epochs.
+# The refiner sized for the synthetic bench on 2 CPU cores (the main job trains it in about
+# 10 min, see README): smaller channels, 0.4 m voxels, <= 4096 points per track and 64 per
+# proposal, and our TrackTemporalContext in the head. Training uses the tracks with >= 5
+# observed proposals plus 30 % of the others (mostly born from one false positive: the
+# negatives the classifier must learn to reject), 2 epochs.
 _base_ = ['../_base_/track_refiner.py']
 
 max_points_per_track = 4096
 min_train_observed = 5
 low_observed_keep = 0.3
-max_epochs = 3
+max_epochs = 2
 lr = 2e-3
 
 model = dict(

@@ -37,3 +37,31 @@ def test_frames_outside_the_poses_are_a_clear_error():
         trackset_to_det3d_samples(ts, np.stack([np.eye(4)] * 3))
     with pytest.raises(ValueError, match=r'\(N, 4, 4\)'):
         trackset_to_det3d_samples(ts, np.eye(4))
+
+
+def test_samples_feed_an_mmdet3d_metric_with_the_trackset_numbers(tiny_sequence):
+    """The per-frame samples through mmengine's Evaluator + WaymoStyleMetric give the same
+    AP/APH as scoring the TrackSet directly."""
+    from mmengine.evaluator import Evaluator
+    from mmengine.registry import DefaultScope
+
+    from ctrl_plugin.evaluation.functional import evaluate_all, gt_eval_set, trackset_eval_set
+    from ctrl_plugin.geometry import ego_to_world_boxes
+    _, seq = tiny_sequence
+    world = np.concatenate([ego_to_world_boxes(f.gt.bboxes_3d, f.ego2world) for f in seq.frames])
+    world[:, 0] += np.linspace(0, 1.5, len(world))  # IoU falls below 0.7 in the last frames
+    ts = TrackSet(seq.name, [Track('a', 0, np.arange(len(world)), world,
+                                   np.linspace(0.9, 0.5, len(world)))], len(seq))
+    samples = trackset_to_det3d_samples(ts, seq.poses)
+    for sample, frame in zip(samples, seq.frames):
+        sample.eval_ann_info = dict(gt_bboxes_3d=frame.gt.bboxes_3d, gt_labels_3d=frame.gt.labels,
+                                    num_lidar_pts=frame.gt.num_lidar_pts)
+    with DefaultScope.overwrite_default_scope('mmdet3d'):
+        evaluator = Evaluator(dict(type="WaymoStyleMetric", with_mot=True))
+        evaluator.process(samples)
+        via_samples = evaluator.evaluate(len(samples))
+    direct = evaluate_all(gt_eval_set([seq]), trackset_eval_set([seq], [ts]),
+                          with_mot=True).flat()
+    for key in ('Car/L1_3D_AP', 'Car/L2_3D_APH', 'Car/L1_BEV_AP', 'Car/MOTA'):
+        assert via_samples[f'ctrl/{key}'] == pytest.approx(direct[key], abs=1e-6)
+    assert 0.0 < direct['Car/L1_3D_AP'] < 1.0

@@ -25,7 +25,8 @@ class WaymoStyleMetric(BaseMetric):
     Args:
         classes: class names in label order (default Car, Pedestrian, Cyclist).
         with_mot: also compute MOT metrics (predictions need ``track_ids`` in
-            ``pred_instances_3d``).
+            ``pred_instances_3d``: ints, or strings such as
+            :func:`~ctrl_plugin.structures.trackset_to_det3d_samples` gives).
         collect_device: ``'cpu'`` or ``'gpu'`` for gathering across ranks.
         prefix: metric name prefix (default ``'ctrl'``).
 
@@ -64,7 +65,7 @@ class WaymoStyleMetric(BaseMetric):
         """Evaluate all collected frames; logs the table and returns the flat dict."""
         keys = sorted({r['key'] for r in results})
         fid = {k: i for i, k in enumerate(keys)}
-        seqs = {k[0]: i for i, k in enumerate(sorted({k[0] for k in keys}))}
+        seqs = {name: i for i, name in enumerate(sorted({k[0] for k in keys}))}
         frame_keys = {i: k for k, i in fid.items()}
         gt = self._eval_set(results, 'gt', fid, seqs, frame_keys)
         pred = self._eval_set(results, 'pred', fid, seqs, frame_keys)
@@ -75,6 +76,7 @@ class WaymoStyleMetric(BaseMetric):
 
     @staticmethod
     def _eval_set(results, kind, fid, seqs, frame_keys) -> EvalSet:
+        ids = {}
         cols = {n: [] for n in ('frame', 'boxes', 'labels', 'scores', 'tracks', 'points',
                                 'difficulty', 'seq')}
         for r in results:
@@ -87,6 +89,11 @@ class WaymoStyleMetric(BaseMetric):
             if kind == 'pred':
                 cols['scores'].append(np.asarray(r['pred_scores'], np.float64))
                 tracks = r['pred_tracks']
+                if tracks is not None and not np.issubdtype(np.asarray(tracks).dtype,
+                                                            np.integer):
+                    # string ids (e.g. TrackSet ids): unique ints per (sequence, id)
+                    tracks = np.array([ids.setdefault((r['key'][0], str(t)), len(ids))
+                                       for t in tracks], np.int64)
                 cols['tracks'].append(np.full(n, -1) if tracks is None else tracks)
                 cols['points'].append(np.full(n, -1))
                 cols['difficulty'].append(np.zeros(n))

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import torch
 from mmdet3d.registry import MODELS
 
@@ -81,3 +82,14 @@ def test_refiner_with_track_context_trains_every_parameter():
     # the regression starts near the proposal
     np.testing.assert_allclose(res[0]['boxes'], track_batch()['proposals'][:12].numpy(),
                                atol=0.05)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason='needs a CUDA device')
+def test_context_cuda_matches_cpu():
+    torch.manual_seed(0)
+    ctx = MODELS.build(dict(type='TrackTemporalContext', in_channels=16, channels=8, window=3))
+    inputs = context_inputs(2)
+    cpu = ctx(*inputs)
+    gpu = ctx.cuda()(*[x.cuda() for x in inputs])
+    torch.testing.assert_close(gpu.features.cpu(), cpu.features, atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(gpu.box_mean.cpu(), cpu.box_mean, atol=1e-5, rtol=1e-4)

@@ -64,7 +64,11 @@ class TrackRefiner(Base3DDetector):
 
     def predict(self, inputs: Dict[str, torch.Tensor], data_samples=None) -> List[dict]:
         """Per track: refined ``boxes`` (reference pose) and ``boxes_world``, ``scores``,
-        ``frames``, ``track_id``, ``label``, ``sequence_name`` (numpy)."""
+        ``frames``, ``track_id``, ``label``, ``sequence_name`` (numpy).
+
+        ``TrackRefineMetric(out_dir=...)`` gathers them into one TrackSet per sequence, and
+        :func:`~ctrl_plugin.structures.trackset_to_det3d_samples` turns a TrackSet into one
+        ``Det3DDataSample`` per frame (boxes back in each frame's ego frame)."""
         out = self._forward(inputs)
         boxes, scores = self.head.decode(out, inputs['proposals'])
         offsets = inputs['proposal_offset'].tolist()

@@ -19,7 +19,8 @@ Refines one sequence end to end (database read, test pipeline, collate, forward 
 of the config's test batch size, results to numpy) for the 150 longest tracks and for all
 tracks. Target: the 150-track case < 60 s with ``--threads 2`` (2 CPU cores). Also prints the
 model's parameters and size, peak resident memory of the process, and, with
-``--train-iters``, the training throughput (tracks/s) on the config's training pipeline.
+``--train-iters``, the training throughput (tracks/s) on the config's training pipeline over
+``--train-manifest`` (default ``--manifest``; it needs GT).
 Exits 1 when a target is missed.
 """
 import argparse
@@ -112,7 +113,7 @@ def speed(args) -> bool:
         if name.endswith('longest'):
             ok = sec < SPEED_TARGET_S
     if args.train_iters:
-        _train_throughput(cfg, model, args.train_iters)
+        _train_throughput(cfg, model, args.train_iters, args.train_manifest or args.manifest)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20
     print(f'peak resident memory: {peak:.2f} GiB')
     print(f'target: refine {SPEED_TARGET_S:.0f} s for ~{SPEED_TRACKS} tracks -> '
@@ -120,12 +121,12 @@ def speed(args) -> bool:
     return ok
 
 
-def _train_throughput(cfg, model, iters: int) -> None:
+def _train_throughput(cfg, model, iters: int, manifest: str) -> None:
     import torch
     from mmdet3d.registry import DATASETS
 
     from ctrl_plugin.datasets.transforms import collate_tracks
-    ds = DATASETS.build(cfg.train_dataloader.dataset)
+    ds = DATASETS.build(dict(cfg.train_dataloader.dataset, ann_file=manifest))
     bs = int(cfg.train_dataloader.batch_size)
     model.train()
     optim = torch.optim.AdamW(model.parameters(), lr=1e-4)
@@ -162,6 +163,8 @@ def main(argv=None) -> int:
     s.add_argument('--sequence')
     s.add_argument('--threads', type=int, default=2)
     s.add_argument('--train-iters', type=int, default=0)
+    s.add_argument('--train-manifest', help='track databases with GT for --train-iters '
+                   '(default: --manifest)')
     args = parser.parse_args(argv)
     ok = quality(args) if args.mode == 'quality' else speed(args)
     return 0 if ok else 1

@@ -32,6 +32,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from ...geometry import point_box_pairs
+from ..segment_ops import segment_max
 from ..task_modules.box_coder import decode, encode
 
 _TRACK_SPACING = 10_000.0  # metres between tracks when all are grouped in one call
@@ -65,12 +66,6 @@ def group_points(xyz: torch.Tensor, point_batch: torch.Tensor, proposals: torch.
         keep = (torch.arange(ri.numel(), device=ri.device) - first) < max_points
         pi, ri = pi[keep], ri[keep]
     return RoiPairs(pi, ri)
-
-
-def _segment_max(x: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
-    out = x.new_zeros((size, x.shape[1]))
-    return out.scatter_reduce(0, index[:, None].expand_as(x), x, reduce='amax',
-                              include_self=False)
 
 
 @MODELS.register_module()
@@ -153,20 +148,19 @@ class TrackRefineHead(BaseModule):
         pooled = x.new_zeros((num, self.embed_channels))
         for block in self.blocks:
             h = block(x)
-            pooled = _segment_max(h, ri, num) if ri.numel() else pooled
+            pooled = segment_max(h, ri, num) if ri.numel() else pooled
             x = torch.cat([h, pooled[ri]], dim=1)
-        counts = torch.bincount(ri, minlength=num)
+        feat, skip = pooled, 0.0
         if self.track_context is not None:
             observed = (torch.zeros_like(proposal_frame) if proposal_source is None
                         else proposal_source) == 0
             ctx = self.track_context(pooled, proposals, proposal_batch, proposal_frame,
                                      proposal_scores, observed)
             feat = torch.cat([pooled, ctx.features], dim=1)
-            return dict(cls_logit=self.cls_mlp(feat).squeeze(1),
-                        reg_delta=self.reg_mlp(feat) + self.box_skip(ctx.box_mean),
-                        num_points=counts)
-        return dict(cls_logit=self.cls_mlp(pooled).squeeze(1), reg_delta=self.reg_mlp(pooled),
-                    num_points=counts)
+            skip = self.box_skip(ctx.box_mean)
+        return dict(cls_logit=self.cls_mlp(feat).squeeze(1),
+                    reg_delta=self.reg_mlp(feat) + skip,
+                    num_points=torch.bincount(ri, minlength=num))
 
     def loss(self, out: Dict[str, torch.Tensor], proposals: torch.Tensor,
              cls_target: torch.Tensor, reg_target: torch.Tensor,

@@ -22,15 +22,10 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
+from ..segment_ops import segment_max, segment_mean
 from ..task_modules.temporal_neighbours import relative_boxes, temporal_neighbours
 
 _PAIR_GEOMETRY = 9 + 4  # relative box (9), frame gap, score, observed flag, is-self flag
-
-
-def _segment_reduce(x: torch.Tensor, index: torch.Tensor, size: int, reduce: str):
-    out = x.new_zeros((size, x.shape[1]))
-    return out.scatter_reduce(0, index[:, None].expand_as(x), x, reduce=reduce,
-                              include_self=False)
 
 
 class TemporalContext(NamedTuple):
@@ -85,20 +80,11 @@ class TrackTemporalContext(BaseModule):
             proposal_scores[n][:, None], proposal_observed[n].to(embed.dtype)[:, None],
             (pairs.step == 0).to(embed.dtype)[:, None]], dim=1)
         h = self.pair_mlp(torch.cat([proj[n], geo], dim=1))
-        counts = torch.bincount(c, minlength=num).clamp(min=1).to(h.dtype)[:, None]
-        mean = _segment_reduce(h, c, num, 'sum') / counts
-        peak = _segment_reduce(h, c, num, 'amax')
         tracks = int(proposal_batch.max()) + 1
-        track_max = _segment_reduce(proj, proposal_batch, tracks, 'amax')[proposal_batch]
+        track_max = segment_max(proj, proposal_batch, tracks)[proposal_batch]
         others = (pairs.step != 0).to(rel.dtype)[:, None]
         seen = others * proposal_observed[n].to(rel.dtype)[:, None]
-        box_mean = torch.cat([self._masked_mean(rel, others, c, num),
-                              self._masked_mean(rel, seen, c, num)], dim=1)
-        return TemporalContext(torch.cat([mean, peak, track_max], dim=1), box_mean)
-
-    @staticmethod
-    def _masked_mean(x: torch.Tensor, weight: torch.Tensor, index: torch.Tensor,
-                     size: int) -> torch.Tensor:
-        total = x.new_zeros((size, x.shape[1])).index_add_(0, index, x * weight)
-        count = x.new_zeros((size, 1)).index_add_(0, index, weight)
-        return total / count.clamp(min=1.0)
+        box_mean = torch.cat([segment_mean(rel, c, num, others),
+                              segment_mean(rel, c, num, seen)], dim=1)
+        return TemporalContext(torch.cat([segment_mean(h, c, num), segment_max(h, c, num),
+                                          track_max], dim=1), box_mean)

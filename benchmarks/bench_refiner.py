@@ -36,6 +36,7 @@ SPEED_TRACKS = 150
 
 def quality(args) -> bool:
     """Print the per-class comparison; True when the Car targets hold."""
+    from ctrl_plugin.evaluation.functional import stage_table
     stages = [('tracks', args.tracks), ('refined', args.refined)]
     if args.smoothing:
         stages.insert(1, ('smoothing', args.smoothing))
@@ -43,20 +44,7 @@ def quality(args) -> bool:
     for name, path in stages:
         with open(path) as fh:
             metrics[name] = json.load(fh)
-    print(f'{"class":<12}{"stage":<11}{"L2 APH":>8}{"Δ tracks":>10}{"L2 strict":>10}'
-          f'{"H-FP%":>8}{"H-TP%":>8}')
-    def cell(m, key, scale, width, sign=''):
-        v = m.get(key)
-        return f'{"n/a":>{width}}' if v is None else f'{scale * v:>{sign}{width}.2f}'
-
-    for cls in ('Car', 'Pedestrian', 'Cyclist'):
-        for name, _ in stages:
-            m, t = metrics[name], metrics['tracks']
-            aph = f'{cls}/L2_3D_APH'
-            gain = {aph: m[aph] - t[aph]} if aph in m and aph in t else {}
-            print(f'{cls:<12}{name:<11}{cell(m, aph, 100, 8)}{cell(gain, aph, 100, 10, "+")}'
-                  f'{cell(m, f"{cls}/L2_3D_AP_strict", 100, 10)}{cell(m, f"{cls}/H-FP_%", 1, 8)}'
-                  f'{cell(m, f"{cls}/H-TP_%", 1, 8)}')
+    print(stage_table(list(metrics.items()), reference='tracks'))
     r, t = metrics['refined'], metrics['tracks']
     gain = 100 * (r['Car/L2_3D_APH'] - t['Car/L2_3D_APH'])
     htp = r.get('Car/H-TP_%', 0.0) > t.get('Car/H-TP_%', 0.0)

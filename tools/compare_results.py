@@ -13,10 +13,7 @@ import json
 import os
 import sys
 
-COLUMNS = (('L1 AP', 'L1_3D_AP'), ('L1 APH', 'L1_3D_APH'), ('L2 AP', 'L2_3D_AP'),
-           ('L2 APH', 'L2_3D_APH'), ('L2 strict', 'L2_3D_AP_strict'), ('T-FN%', 'T-FN_%'),
-           ('H-FP%', 'H-FP_%'), ('H-TP%', 'H-TP_%'), ('MOTA', 'MOTA'))
-CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+from ctrl_plugin.evaluation.functional import stage_table
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -44,29 +41,6 @@ def load_stages(specs):
     return stages
 
 
-def table(stages, reference=None, title='') -> str:
-    """The comparison table as text (``n/a`` where a stage lacks a metric)."""
-    ref = dict(stages).get(reference) if reference else None
-    width = max(len(n) for n, _ in stages) + 2
-    head = f'{"class":<12}{"stage":<{width}}' + ''.join(f'{c:>10}' for c, _ in COLUMNS)
-    if ref is not None:
-        head += f'{"ΔL2 APH":>10}'
-    lines = [title, head, '-' * len(head)]
-    for cls in CLASSES:
-        for name, metrics in stages:
-            row = f'{cls:<12}{name:<{width}}'
-            for _, key in COLUMNS:
-                v = metrics.get(f'{cls}/{key}')
-                scale = 1.0 if key.endswith('_%') else 100.0
-                row += f'{"n/a":>10}' if v is None else f'{scale * v:>10.2f}'
-            if ref is not None:
-                a, b = metrics.get(f'{cls}/L2_3D_APH'), ref.get(f'{cls}/L2_3D_APH')
-                row += f'{"n/a":>10}' if a is None or b is None else f'{100 * (a - b):>+10.2f}'
-            lines.append(row)
-        lines.append('')
-    return '\n'.join(lines)
-
-
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
@@ -74,7 +48,7 @@ def main(argv=None) -> int:
     if args.reference and args.reference not in dict(stages):
         raise SystemExit(f'--reference {args.reference!r} is not one of the stages '
                          f'{[n for n, _ in stages]}')
-    print(table(stages, args.reference, args.title))
+    print(stage_table(stages, args.reference, args.title))
     return 0
 
 

@@ -98,3 +98,39 @@ def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
         inspection=evaluate_inspection(gt, pred, classes, pairs=pairs),
         mot=evaluate_mot(gt, pred, classes=classes, pairs=pairs) if with_mot else None,
         classes=tuple(classes))
+
+
+#: columns of :func:`stage_table`: (header, flat metric key without the class prefix)
+STAGE_COLUMNS = (('L1 AP', 'L1_3D_AP'), ('L1 APH', 'L1_3D_APH'), ('L2 AP', 'L2_3D_AP'),
+                 ('L2 APH', 'L2_3D_APH'), ('L2 strict', 'L2_3D_AP_strict'), ('T-FN%', 'T-FN_%'),
+                 ('H-FP%', 'H-FP_%'), ('H-TP%', 'H-TP_%'), ('MOTA', 'MOTA'))
+
+
+def stage_table(stages: Seq, reference: Optional[str] = None, title: str = '',
+                classes: Seq[str] = CLASSES) -> str:
+    """One text table comparing pipeline stages, per class.
+
+    ``stages``: ``[(name, flat metrics)]`` in pipeline order, the flat dicts of
+    :meth:`EvaluationReport.flat` (fractions in [0, 1], except the ``*_%`` inspection keys,
+    already percentages); everything is printed in percent, ``n/a`` where a stage lacks a
+    metric. With ``reference`` (a stage name), a last column gives the L2 APH difference to it.
+    """
+    ref = dict(stages).get(reference) if reference else None
+    width = max(len(n) for n, _ in stages) + 2
+    head = f'{"class":<12}{"stage":<{width}}' + ''.join(f'{c:>10}' for c, _ in STAGE_COLUMNS)
+    if ref is not None:
+        head += f'{"ΔL2 APH":>10}'
+    lines = [title, head, '-' * len(head)]
+    for cls in classes:
+        for name, metrics in stages:
+            row = f'{cls:<12}{name:<{width}}'
+            for _, key in STAGE_COLUMNS:
+                v = metrics.get(f'{cls}/{key}')
+                scale = 1.0 if key.endswith('_%') else 100.0
+                row += f'{"n/a":>10}' if v is None else f'{scale * v:>10.2f}'
+            if ref is not None:
+                a, b = metrics.get(f'{cls}/L2_3D_APH'), ref.get(f'{cls}/L2_3D_APH')
+                row += f'{"n/a":>10}' if a is None or b is None else f'{100 * (a - b):>+10.2f}'
+            lines.append(row)
+        lines.append('')
+    return '\n'.join(lines)

@@ -79,11 +79,12 @@ def speed(args) -> bool:
     params = sum(p.numel() for p in model.parameters())
     print(f'model: {params / 1e6:.2f} M parameters, {params * 4 / 2 ** 20:.1f} MiB float32; '
           f'{args.threads} thread(s)')
-    entries = [i for i in range(len(ds)) if ds.get_data_info(i)['sequence_name'] ==
-               args.sequence] if args.sequence else list(range(len(ds)))
+    listed = [ds.entry(i) for i in range(len(ds))]  # no database reads
+    entries = [i for i, e in enumerate(listed) if not args.sequence or
+               e['sequence_name'] == args.sequence]
     if not entries:
         raise SystemExit(f'--sequence {args.sequence}: no track of it in {args.manifest}')
-    length = {i: len(ds.get_data_info(i)['proposal_frame']) for i in entries}
+    length = {i: listed[i]['piece'][1] - listed[i]['piece'][0] for i in entries}
     longest = sorted(entries, key=lambda i: -length[i])[:SPEED_TRACKS]
     batch = int(cfg.test_dataloader.get('batch_size', 32))
     print(f'{"case":<14}{"tracks":>7}{"proposals":>10}{"seconds":>9}{"tracks/s":>9}')

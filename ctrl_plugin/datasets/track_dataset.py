@@ -127,9 +127,14 @@ class TrackDataset(BaseDataset):
             self._cache.move_to_end(path)
         return db
 
+    def entry(self, idx: int) -> dict:
+        """Entry ``idx`` as listed, without reading its database: ``db``, ``track``,
+        ``label``, ``piece`` (first, end proposal) and ``sequence_name``."""
+        return super().get_data_info(idx)
+
     def get_data_info(self, idx: int) -> dict:
         """The raw sample of entry ``idx`` (see module doc)."""
-        entry = super().get_data_info(idx)
+        entry = self.entry(idx)
         rec = self._database(entry['db']).record(entry['track'])
         s, e = entry['piece']
         frames = rec.proposal_frame[s:e]

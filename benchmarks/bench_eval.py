@@ -4,8 +4,10 @@
 
 A synthetic scene of ``frames`` frames with ``boxes`` GT boxes each (mixed classes, spread over
 ±75 m) and as many predictions (GT + noise, some misses and false positives, random scores).
-Target: the detection + inspection evaluation of 200 frames × 150 boxes in < 2 s (one CPU
-thread). Prints a table and exits 1 if the target is missed.
+Targets (one CPU thread): the detection + inspection evaluation of 200 frames × 150 boxes in
+< 2 s; with ``--mot``, the official-rule MOT metrics over the 101 official score cutoffs in
+< 2 s more (the py-motmetrics-rule walk, one cutoff at a time, is timed beside it for
+reference). Prints a table and exits 1 if a target is missed.
 """
 import argparse
 import math
@@ -15,7 +17,8 @@ import time
 import numpy as np
 import torch
 
-from ctrl_plugin.evaluation.functional import EvalSet, evaluate_all
+from ctrl_plugin.evaluation.functional import EvalSet, evaluate_all, evaluate_mot
+from ctrl_plugin.evaluation.functional.detection import class_pairs
 
 TARGET_S = 2.0
 
@@ -67,9 +70,20 @@ def main(argv=None) -> int:
     print(f'{f"detection+inspection {args.frames}x{args.boxes}":<44}{t_det:>9.2f}'
           f'{TARGET_S:>8.1f}  {"yes" if ok else "NO"}')
     if args.mot:
+        pairs = {label: class_pairs(gt, pred, label) for label in range(3)}
         start = time.perf_counter()
-        evaluate_all(gt, pred, with_mot=True)
-        print(f'{"with MOT (21 cutoffs)":<44}{time.perf_counter() - start:>9.2f}{"-":>8}')
+        mot = evaluate_mot(gt, pred, pairs=pairs)
+        t_mot = time.perf_counter() - start
+        ok_mot = t_mot < TARGET_S
+        ok = ok and ok_mot
+        print(f'{"MOT, official rules, 101 cutoffs":<44}{t_mot:>9.2f}{TARGET_S:>8.1f}  '
+              f'{"yes" if ok_mot else "NO"}')
+        start = time.perf_counter()
+        evaluate_mot(gt, pred, pairs=pairs, rules='motmetrics',
+                     cutoffs=np.round(np.linspace(0, 1, 21), 2))
+        print(f'{"MOT, motmetrics rules, 21 cutoffs (reference)":<44}'
+              f'{time.perf_counter() - start:>9.2f}{"-":>8}')
+        print(f'(sanity: Car MOTA {100 * mot["Car"].mota:.1f})')
     print(f'(sanity: Car L2 3D AP {100 * report.det_3d.ap[("Car", 2)]:.1f})')
     return 0 if ok else 1
 

@@ -45,8 +45,10 @@ class TrackDataset(BaseDataset):
         repeat_factors: ``{class name: k}`` repeat tracks of a class k times (paper:
             ``{'Cyclist': 10}``), training only.
         skip_empty: drop tracks without any point.
-        min_observed: drop tracks with fewer observed (detector-matched) proposals than this
-            (0: keep all) — tracks born from one false positive have a single observation.
+        min_observed: in training, drop tracks with fewer observed (detector-matched)
+            proposals than this (0: keep all) — tracks born from one false positive have a
+            single observation. Ignored in ``test_mode``: at inference every track is refined
+            (a dropped track would be a lost label).
         low_observed_keep: fraction of the tracks below ``min_observed`` kept anyway
             (training only, drawn once with ``sample_seed``): they are the refiner's
             negatives — at test time every track is refined, false-positive-born ones included.
@@ -97,8 +99,8 @@ class TrackDataset(BaseDataset):
                     summary['observed'])):
                 if int(label) not in self.keep_classes or (self.skip_empty and points == 0):
                     continue
-                if observed < self.min_observed and (self.test_mode or not (
-                        rng.random() < self.low_observed_keep)):
+                if not self.test_mode and observed < self.min_observed and not (
+                        rng.random() < self.low_observed_keep):
                     continue
                 pieces = [(0, int(frames))]
                 if self.max_length and frames > self.max_length:

@@ -44,14 +44,58 @@ def test_perfect_predictions():
     assert math.isnan(res.ap[('Pedestrian', 2)])
 
 
-def test_heading_flip_gives_ap_one_aph_zero():
+def test_near_heading_flip_gives_ap_one_aph_near_zero():
     f, b = scene()
     gt = make_set(f, b, np.zeros(len(f)))
     flipped = b.copy()
-    flipped[:, 6] += math.pi
+    flipped[:, 6] += math.pi - 1e-3
     res = evaluate_detection(gt, make_set(f, flipped, np.zeros(len(f)), scores=np.full(len(f), .8)))
     assert res.ap[('Car', 2)] == pytest.approx(1.0, abs=1e-6)
-    assert res.aph[('Car', 2)] == pytest.approx(0.0, abs=1e-6)
+    assert res.aph[('Car', 2)] == pytest.approx(1e-3 / math.pi, abs=1e-6)
+
+
+def test_exact_heading_flip_is_neither_tp_nor_fp():
+    # official: heading accuracy <= min_heading_accuracy (0) → the match is skipped; the GT
+    # is matched, so not an FN either
+    b = np.array([[0, 0, 0, 4.5, 1.9, 1.6, 0.0], [10, 0, 0, 4.5, 1.9, 1.6, 0.0]])
+    flipped = b.copy()
+    flipped[:, 6] = math.pi
+    res = evaluate_detection(make_set([0, 0], b, [0, 0]),
+                             make_set([0, 0], flipped, [0, 0], scores=[0.5, 0.5]))
+    c = res.curves[('Car', 2)]
+    assert (c.tp[0], c.fp[0], c.fn[0], c.matched[0]) == (0, 0, 0, 2)
+    assert res.ap[('Car', 2)] == 0.0 and res.aph[('Car', 2)] == 0.0
+
+
+def test_aph_golden_square_boxes_quarter_turn():
+    # square boxes turned by π/2: IoU 1, heading accuracy 0.5. The official APH weights only
+    # the precision: points (recall 1, precision 0.5) and (0, 1) → APH 0.5 (the heading-
+    # weighted recall of the old rule gives (0.5, 0.5) → 0.25)
+    b = np.array([[x * 10.0, 0, 0, 2.0, 2.0, 1.6, 0.3] for x in range(5)])
+    turned = b.copy()
+    turned[:, 6] += math.pi / 2
+    gt, pred = make_set([0] * 5, b, [0] * 5), make_set([0] * 5, turned, [0] * 5,
+                                                       scores=[0.6] * 5)
+    res = evaluate_detection(gt, pred)
+    assert res.ap[('Car', 2)] == pytest.approx(1.0)
+    assert res.aph[('Car', 2)] == pytest.approx(0.5, abs=1e-9)
+    old = evaluate_detection(gt, pred, aph_recall='heading')
+    assert old.aph[('Car', 2)] == pytest.approx(0.25, abs=1e-9)
+    with pytest.raises(ValueError, match='aph recall'):
+        evaluate_detection(gt, pred, aph_recall='weighted')
+
+
+def test_class_with_gt_and_no_predictions_is_zero_and_counts_in_mean():
+    f, b = scene(n=20)
+    labels = np.r_[np.zeros(10), np.ones(10)]  # 10 Car, 10 Pedestrian GT
+    gt = make_set(f, b, labels)
+    pred = make_set(f[:10], b[:10], np.zeros(10), scores=np.full(10, 0.7))  # Car only
+    res = evaluate_detection(gt, pred)
+    assert res.ap[('Car', 2)] == pytest.approx(1.0)
+    assert res.ap[('Pedestrian', 2)] == 0.0 and res.aph[('Pedestrian', 2)] == 0.0
+    assert math.isnan(res.ap[('Cyclist', 2)])  # no GT: NaN and out of the mean
+    assert res.mean('aph', 2) == pytest.approx(0.5)
+    assert res.mean('ap', 1) == pytest.approx(0.5)
 
 
 def test_iou_just_below_threshold_gives_zero():
@@ -103,7 +147,7 @@ def test_no_predictions_and_no_gt():
     gt = make_set(f, b, np.zeros(len(f)))
     empty = make_set([], np.zeros((0, 7)), [], n_frames=8)
     res = evaluate_detection(gt, empty)
-    assert res.ap[('Car', 2)] == 0.0 or math.isnan(res.ap[('Car', 2)])
+    assert res.ap[('Car', 2)] == 0.0 and res.aph[('Car', 1)] == 0.0
     res = evaluate_detection(empty, make_set(f, b, np.zeros(len(f))))
     assert math.isnan(res.ap[('Car', 2)])
 

@@ -2,6 +2,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 from ctrl_plugin.evaluation.functional import (
     EvalSet,
@@ -82,7 +83,7 @@ def test_mota_and_ids_match_motmetrics():
             ps.append(1.0)
     gt = tracks_set(frames, xs, ids, n_frames=n)
     pred = tracks_set(pf, px, pid, ps, n_frames=n)
-    ours = evaluate_mot(gt, pred, cutoffs=np.array([0.0]))['Car']
+    ours = evaluate_mot(gt, pred, cutoffs=np.array([0.0]), rules='motmetrics')['Car']
     acc = mm.MOTAccumulator(auto_id=False)
     for f in range(n):
         g, p = gt.frame_id == f, pred.frame_id == f
@@ -92,6 +93,120 @@ def test_mota_and_ids_match_motmetrics():
     summary = mm.metrics.create().compute(acc, metrics=['mota', 'num_switches'])
     assert ours.mismatches == int(summary['num_switches'].iloc[0])
     assert ours.mota == pytest.approx(float(summary['mota'].iloc[0]), abs=1e-9)
+
+
+def eviction_case(n_frames):
+    # t0: o1-h1, o2-h2; t1: only o1, matched by h2 (h1 gone, o2 absent);
+    # t2: o1-h2 again, o2 back and matched by a new track h3
+    frames = [0, 0, 1, 2, 2][:{2: 3, 3: 5}[n_frames]]
+    gt = tracks_set(frames, [0.0, 20.0, 0.0, 0.0, 20.0][:len(frames)],
+                    [1, 2, 1, 1, 2][:len(frames)], n_frames=n_frames)
+    pred = tracks_set(frames, [0.0, 20.0, 0.0, 0.0, 20.0][:len(frames)],
+                      [11, 12, 12, 12, 13][:len(frames)], n_frames=n_frames)
+    return gt, pred
+
+
+def test_mismatch_by_eviction_golden():
+    gt, pred = eviction_case(2)
+    # official: o1 changes track (+1) and h2 leaves o2, which is absent (+1)
+    res = evaluate_mot(gt, pred)['Car']
+    assert res.mismatches == 2 and res.mota == pytest.approx(1 - 2 / 3)
+    assert evaluate_mot(gt, pred, rules='motmetrics')['Car'].mismatches == 1
+
+
+def test_reacquisition_after_eviction_is_not_a_switch():
+    gt, pred = eviction_case(3)
+    # o2 was evicted at t1, so h3 taking it at t2 is no switch (official); motmetrics still
+    # remembers o2 → h2 and counts one
+    res = evaluate_mot(gt, pred)['Car']
+    assert res.mismatches == 2 and res.mota == pytest.approx(1 - 2 / 5)
+    assert evaluate_mot(gt, pred, rules='motmetrics')['Car'].mismatches == 2
+    assert res.motp == pytest.approx(0.0, abs=1e-6)
+
+
+def test_no_positive_mota_reports_zeros():
+    # one GT per frame, never matched; two far false positives per frame with score 0.5:
+    # MOTA < 0 up to cutoff 0.5, exactly 0 above → official: every number 0
+    gt = tracks_set(list(range(5)), [0.0] * 5, [1] * 5)
+    pred = tracks_set([f for f in range(5) for _ in range(2)], [50.0, 80.0] * 5,
+                      [7, 8] * 5, scores=[0.5] * 10)
+    res = evaluate_mot(gt, pred)['Car']
+    assert (res.mota, res.motp, res.miss_ratio, res.mismatch_ratio, res.fp_ratio) == (0,) * 5
+    assert (res.mismatches, res.matches, res.cutoff) == (0, 0, 0.0)
+    mm_rules = evaluate_mot(gt, pred, rules='motmetrics')['Car']
+    assert mm_rules.mota == pytest.approx(0.0) and math.isnan(mm_rules.motp)
+    with pytest.raises(ValueError, match='rules'):
+        evaluate_mot(gt, pred, rules='clear')
+
+
+def reference_waymo_mot(gt, pred, cutoff, thr=0.7):
+    """The official walk, one cutoff, with plain dicts (a transcription of the rules)."""
+    m_gp, m_pg = {}, {}
+    misses = fps = mism = matches = 0
+    for f in sorted(set(gt.frame_id.tolist()) | set(pred.frame_id.tolist())):
+        g = np.flatnonzero(gt.frame_id == f)
+        p = np.flatnonzero((pred.frame_id == f) & (pred.scores >= cutoff))
+        iou = iou_3d(pred.boxes[p], gt.boxes[g]).astype(float) if len(p) and len(g) else \
+            np.zeros((len(p), len(g)))
+        gids, pids = gt.track_ids[g].tolist(), pred.track_ids[p].tolist()
+        new = {}
+        for o, h in m_gp.items():
+            if o in gids and h in pids and iou[pids.index(h), gids.index(o)] >= thr:
+                new[o] = h
+        fg = [j for j, o in enumerate(gids) if o not in new]
+        fp_ = [i for i, h in enumerate(pids) if h not in new.values()]
+        if fg and fp_:
+            sub = iou[np.ix_(fp_, fg)]
+            r, c = linear_sum_assignment(np.where(sub >= thr, sub, 0), maximize=True)
+            for a, b in zip(r, c):
+                if sub[a, b] >= thr:
+                    new[gids[fg[b]]] = pids[fp_[a]]
+        matches += len(new)
+        misses += len(gids) - len(new)
+        fps += len(pids) - len(new)
+        for o, h in new.items():
+            mism += int(o in m_gp and m_gp[o] != h)
+            mism += int(h in m_pg and m_pg[h] not in gids and m_pg[h] not in new)
+        evict = [m_pg[h] for o, h in new.items() if h in m_pg and m_pg[h] not in new]
+        m_gp.update(new)
+        for o in evict:
+            m_gp.pop(o, None)
+        m_pg = {h: o for o, h in m_gp.items()}
+    return misses, fps, mism, matches
+
+
+def test_vectorised_walk_equals_per_cutoff_reference():
+    rng = np.random.default_rng(3)
+    n, objs = 25, 6
+    frames, xs, ids, pf, px, pid, ps = [], [], [], [], [], [], []
+    for f in range(n):
+        for o in range(objs):
+            if rng.random() < 0.9:
+                frames.append(f)
+                xs.append(o * 3.0)  # 3 m apart, 4 m long: neighbours overlap → conflicts
+                ids.append(o)
+            for dup in range(2):
+                if rng.random() < 0.6:
+                    pf.append(f)
+                    px.append(o * 3.0 + rng.normal(0, 0.4))
+                    pid.append(int(rng.integers(0, 10)) * 10 + dup)
+                    ps.append(float(rng.uniform(0, 1)))
+    gt = tracks_set(frames, xs, ids, n_frames=n)
+    pred = tracks_set(pf, px, pid, ps, n_frames=n)
+    # one prediction per track id and frame (the official op ignores duplicates)
+    key = pred.frame_id * 1000 + pred.track_ids
+    _, first = np.unique(key, return_index=True)
+    pred = pred.select(np.isin(np.arange(len(pred)), first))
+    cutoffs = np.round(np.linspace(0, 1, 21), 2)
+    from ctrl_plugin.evaluation.functional.mot import _count_waymo, _frames
+    counts = _count_waymo(_frames(gt, pred, 0), cutoffs, 0.7)
+    total = 0
+    for c, cut in enumerate(cutoffs):
+        misses, fps, mism, matches = reference_waymo_mot(gt, pred, cut)
+        assert (counts.misses[c], counts.fps[c], counts.mismatches[c], counts.matches[c]) == (
+            misses, fps, mism, matches), f'cutoff {cut}'
+        total += mism
+    assert total > 0  # the case exercises switches
 
 
 def test_inspection_counts():

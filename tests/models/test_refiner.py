@@ -108,6 +108,10 @@ def test_overfitting_one_track_prefers_the_gt_proposal():
     model = build_refiner()
     good = model.data_preprocessor(track_batch(shift=0.0, n_tracks=1), True)
     shifted = model.data_preprocessor(track_batch(shift=1.2, n_tracks=1), True)
+    model.eval()
+    with torch.no_grad():
+        before = sum(model.loss(**good).values()).item()
+    model.train()
     optim = torch.optim.Adam(model.parameters(), lr=3e-3)
     for _ in range(15):
         optim.zero_grad()
@@ -118,7 +122,35 @@ def test_overfitting_one_track_prefers_the_gt_proposal():
     with torch.no_grad():
         l_good = sum(model.loss(**good).values()).item()
         l_shift = sum(model.loss(**shifted).values()).item()
+    assert l_good < 0.5 * before  # the steps taught it something
     assert l_good < l_shift
+
+
+def test_track_refined_alone_equals_track_inside_a_batch():
+    """Grouping, voxels and context are per track: a track's boxes and scores do not depend
+    on which other tracks share its batch (they overlap it in space here)."""
+    model = build_refiner()
+    model.eval()
+    with torch.no_grad():
+        alone = model.predict(**model.data_preprocessor(track_batch(shift=0.3, n_tracks=1),
+                                                        False))
+        batch = model.predict(**model.data_preprocessor(track_batch(shift=0.3, n_tracks=3),
+                                                        False))
+    assert len(batch) == 3
+    np.testing.assert_allclose(batch[0]['boxes'], alone[0]['boxes'], atol=1e-5)
+    np.testing.assert_allclose(batch[0]['scores'], alone[0]['scores'], atol=1e-5)
+
+
+def test_grouping_caps_pairs_with_a_batch_independent_seed():
+    one, three = track_batch(n_tracks=1), track_batch(n_tracks=3)
+    a = group_points(one['points'][:, :3], one['point_batch'], one['proposals'],
+                     one['proposal_batch'], margin=0.5, max_points=50, seed=0)
+    b = group_points(three['points'][:, :3], three['point_batch'], three['proposals'],
+                     three['proposal_batch'], margin=0.5, max_points=50, seed=0)
+    assert torch.bincount(a.roi_idx).max() == 50
+    first = b.roi_idx < 12  # the proposals of track 0
+    assert torch.equal(b.point_idx[first], a.point_idx) and torch.equal(b.roi_idx[first],
+                                                                        a.roi_idx)
 
 
 def test_inference_needs_no_gt(tmp_path):

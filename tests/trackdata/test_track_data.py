@@ -116,7 +116,7 @@ def test_empty_class_selection_is_a_clear_error(tiny_track_db, tmp_path):
 
 def test_low_observed_tracks_are_sampled_as_negatives(tiny_track_db, tmp_path):
     """Tracks below ``min_observed`` are dropped, all kept (keep = 1) or a seeded fraction
-    kept (keep = 0.5); test mode never samples them."""
+    kept (keep = 0.5) in training; test mode keeps every track."""
     manifest, _ = tiny_track_db
     many = json.loads(manifest.read_text())
     entry = many['sequences'][0]
@@ -129,8 +129,7 @@ def test_low_observed_tracks_are_sampled_as_negatives(tiny_track_db, tmp_path):
 
     assert len(build()) == 60
     assert len(build(min_observed=99, low_observed_keep=1.0)) == 60
-    with pytest.raises(ValueError, match='no track'):
-        build(min_observed=99, low_observed_keep=1.0, test_mode=True)
+    assert len(build(min_observed=99, test_mode=True)) == 60  # inference loses no track
     half = [len(build(min_observed=99, low_observed_keep=0.5, sample_seed=s)) for s in (0, 1)]
     assert all(15 <= n <= 45 for n in half), half
     assert len(build(min_observed=99, low_observed_keep=0.5, sample_seed=0)) == half[0]

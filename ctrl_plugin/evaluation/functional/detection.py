@@ -11,19 +11,32 @@ The semantics follow the official Waymo implementation (see ``shared/REFERENCE.m
   ``FP`` = unmatched predictions. LEVEL_2: ``FN`` = unmatched GT. LEVEL_1: all GT take part
   in the matching, a prediction matched to a LEVEL_2 GT still counts as a TP (not an FP), and
   only LEVEL_1 GT can be missed (``FN`` = unmatched LEVEL_1 GT).
-* ``precision = TP / (TP + FP)`` (cutoffs without predictions give no point),
-  ``recall = TP / (TP + FN)``. APH replaces TP by the heading-weighted TP, weight
-  ``1 − |Δheading| / π`` with Δheading wrapped to ``[0, π]``.
+* Heading accuracy of a match: ``1 − |Δheading| / π`` with Δheading wrapped to ``[0, π]``
+  (:func:`heading_weight`). As in the official op (``min_heading_accuracy = 0``), a match whose
+  accuracy is ``≤ 0`` (an exact π flip) counts as neither TP nor FP, and its GT is not missed.
+* ``precision = TP / (TP + FP)`` (0 where a cutoff keeps no prediction),
+  ``recall = TP / (TP + FN)`` (0 without GT); a point with recall 0 gets precision 1.
+  **APH** uses the heading-weighted precision ``Σ accuracy / (TP + FP)`` with the *plain*
+  recall ``TP / (TP + FN)``: the official op weights only the precision ("none of the
+  existing matcher implementations takes heading accuracy into account"). With
+  ``aph_recall='heading'`` the recall is heading-weighted too (this project's rule before
+  issue 10, kept only to reproduce old numbers: 2–5 points lower).
 * AP from the (recall, precision) points (:func:`average_precision`): the max precision per
   distinct recall, plus ``(0, 1)``; from high recall to low the running max precision (the
-  monotone envelope), with points inserted every 0.05 of recall inside larger gaps; the
-  precision of the recall-0 point set to that of the next point; AP = trapezoidal area.
+  monotone envelope), with points inserted every 0.05 of recall inside gaps larger than
+  ``0.05 + 1e-6``; the precision of the recall-0 point set to that of the next point;
+  AP = trapezoidal area. A class with GT but no prediction therefore has AP = APH = 0 and
+  counts in the mean; a class without GT has NaN and is left out of the mean.
+
+Documented limits (not targets): the official op computes IoU and heading accuracy in
+float32 and quantises IoU, so boxes within ~1e-6 of an IoU threshold, exact ties between
+duplicate predictions, and whether a π flip lands exactly on accuracy 0, may go either way.
 
 Classes are indices into ``('Car', 'Pedestrian', 'Cyclist')``; Waymo calls class 0 VEHICLE.
 """
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Tuple
+from typing import Dict, List, Optional, Tuple
 from typing import Sequence as Seq
 
 import numpy as np
@@ -40,13 +53,26 @@ RECALL_STEP = 0.05
 
 
 def heading_weight(yaw_a: np.ndarray, yaw_b: np.ndarray) -> np.ndarray:
-    """``1 − |Δ| / π`` with ``Δ`` the heading difference wrapped to ``[0, π]``."""
-    return 1.0 - np.abs(wrap_yaw(np.asarray(yaw_a) - np.asarray(yaw_b))) / math.pi
+    """Heading accuracy ``1 − |Δ| / π`` in ``[0, 1]``, ``Δ`` the heading difference wrapped
+    to ``[0, π]`` (each heading is first wrapped to ``[−π, π)``, as the official op does).
+
+    Args:
+        yaw_a, yaw_b: headings in radians, broadcastable shapes.
+    """
+    diff = np.abs(wrap_yaw(np.asarray(yaw_a, np.float64)) - wrap_yaw(np.asarray(yaw_b,
+                                                                              np.float64)))
+    diff = np.where(diff > math.pi, 2.0 * math.pi - diff, diff)
+    return np.clip(1.0 - diff / math.pi, 0.0, 1.0)
 
 
 def average_precision(recall: np.ndarray, precision: np.ndarray,
                       step: float = RECALL_STEP) -> float:
-    """Waymo AP from (recall, precision) points (see module doc); NaN without points."""
+    """Waymo AP from (recall, precision) points (see module doc); NaN without points.
+
+    Args:
+        recall, precision: ``(C,)`` one point per score cutoff (non-finite points ignored).
+        step: the largest recall gap left without inserted points.
+    """
     recall = np.asarray(recall, np.float64)
     precision = np.asarray(precision, np.float64)
     ok = np.isfinite(recall) & np.isfinite(precision)
@@ -64,7 +90,7 @@ def average_precision(recall: np.ndarray, precision: np.ndarray,
     for i in range(1, len(rs)):
         hi_r, lo_r = rs[i - 1], rs[i]
         r = hi_r - step
-        while r > lo_r + 1e-12:                     # gap > step: envelope is env[i-1]
+        while r > lo_r + 1e-6:                      # gap > step: envelope is env[i-1]
             pts_r.append(r)
             pts_p.append(env[i - 1])
             r -= step
@@ -78,35 +104,57 @@ def average_precision(recall: np.ndarray, precision: np.ndarray,
 
 @dataclass
 class ClassCurve:
-    """Counts per cutoff for one class, level and IoU setting (``(C,)`` arrays)."""
+    """Counts per cutoff for one class, level and IoU setting (``(C,)`` arrays).
+
+    Attributes:
+        tp: true positives (matches with heading accuracy > 0).
+        tp_heading: sum of the heading accuracies of the true positives.
+        fp: unmatched predictions.
+        fn: unmatched GT (at LEVEL_1: unmatched LEVEL_1 GT).
+        matched: all matches, the TPs plus those with heading accuracy 0 (``None``: = tp).
+    """
 
     tp: np.ndarray
     tp_heading: np.ndarray
     fp: np.ndarray
     fn: np.ndarray
-
-    @property
-    def precision(self) -> np.ndarray:
-        """TP / (TP + FP); NaN where a cutoff keeps no prediction."""
-        with np.errstate(invalid='ignore', divide='ignore'):
-            return np.where(self.tp + self.fp > 0, self.tp / (self.tp + self.fp), np.nan)
+    matched: Optional[np.ndarray] = None
 
     @property
     def recall(self) -> np.ndarray:
-        """TP / (TP + FN); NaN without GT."""
-        with np.errstate(invalid='ignore', divide='ignore'):
-            return np.where(self.tp + self.fn > 0, self.tp / (self.tp + self.fn), np.nan)
+        """TP / (TP + FN); 0 without GT (official)."""
+        den = self.tp + self.fn
+        return np.divide(self.tp, den, out=np.zeros(len(den)), where=den > 0)
+
+    def _precision(self, numerator: np.ndarray, recall: np.ndarray) -> np.ndarray:
+        den = self.tp + self.fp
+        prec = np.divide(numerator, den, out=np.zeros(len(den)), where=den > 0)
+        return np.where(recall == 0, 1.0, prec)  # official: recall 0 → precision 1
+
+    @property
+    def precision(self) -> np.ndarray:
+        """TP / (TP + FP); 0 where a cutoff keeps no prediction, 1 where recall is 0."""
+        return self._precision(self.tp, self.recall)
 
     def ap(self) -> float:
         """Average precision."""
         return average_precision(self.recall, self.precision)
 
-    def aph(self) -> float:
-        """Heading-weighted average precision."""
-        with np.errstate(invalid='ignore', divide='ignore'):
-            prec = np.where(self.tp + self.fp > 0, self.tp_heading / (self.tp + self.fp), np.nan)
-            rec = np.where(self.tp + self.fn > 0, self.tp_heading / (self.tp + self.fn), np.nan)
-        return average_precision(rec, prec)
+    def aph(self, recall: str = 'plain') -> float:
+        """Heading-weighted average precision.
+
+        Args:
+            recall: ``'plain'`` (official: heading weights only the precision) or
+                ``'heading'`` (heading-weighted recall too; the old project rule).
+        """
+        if recall not in ('plain', 'heading'):
+            raise ValueError(f"aph recall must be 'plain' or 'heading', got {recall!r}")
+        if recall == 'plain':
+            rec = self.recall
+        else:
+            den = self.tp + self.fn
+            rec = np.divide(self.tp_heading, den, out=np.zeros(len(den)), where=den > 0)
+        return average_precision(rec, self._precision(self.tp_heading, rec))
 
 
 @dataclass
@@ -116,7 +164,8 @@ class DetectionResult:
     Attributes:
         iou_type: ``'3d'`` or ``'bev'``.
         thresholds: class name → IoU threshold.
-        ap, aph: ``{(class name, level): value}`` with level 1 or 2 (NaN: no GT).
+        ap, aph: ``{(class name, level): value}`` with level 1 or 2 (NaN: no GT; 0: GT but
+            no matching prediction).
         curves: the underlying counts per (class, level).
         num_gt: ``{(class name, level): GT count}``.
     """
@@ -129,7 +178,8 @@ class DetectionResult:
     num_gt: Dict[Tuple[str, int], int] = field(default_factory=dict)
 
     def mean(self, metric: str = 'aph', level: int = 2) -> float:
-        """Mean over classes with GT of ``ap`` or ``aph`` at ``level``."""
+        """Mean over classes with GT of ``ap`` or ``aph`` at ``level`` (a class with GT and
+        no prediction counts with 0; NaN when no class has GT)."""
         vals = [v for (c, lv), v in getattr(self, metric).items() if lv == level
                 and np.isfinite(v)]
         return float(np.mean(vals)) if vals else float('nan')
@@ -205,9 +255,7 @@ def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet
     n_pred = np.cumsum(np.bincount(n_in, minlength=n_cut + 1)[::-1])[::-1][1:]
     level2 = gt.difficulty[index['gt']] >= 2
     n_gt = {1: int((~level2).sum()), 2: int(level2.size)}
-    diff_tp = np.zeros(n_cut + 1)
-    diff_tph = np.zeros(n_cut + 1)
-    diff_tp_l1gt = np.zeros(n_cut + 1)
+    diff = np.zeros((4, n_cut + 1))   # matched, TP (accuracy > 0), Σ accuracy, matched L1 GT
     for fp in frames:
         iou = fp.iou3d if iou_type == '3d' else fp.ioubev
         m = match_all_cutoffs(iou, pred.scores[fp.pred], cutoffs, threshold)
@@ -215,23 +263,23 @@ def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet
             continue
         w = fp.weight[m.pred, m.gt]
         l1 = gt.difficulty[fp.gt[m.gt]] < 2
-        for arr, val in ((diff_tp, np.ones(m.pred.size)), (diff_tph, w),
-                         (diff_tp_l1gt, l1.astype(float))):
-            np.add.at(arr, m.cut_lo, val)
-            np.add.at(arr, m.cut_hi, -val)
-    tp = np.cumsum(diff_tp)[:n_cut]
-    tph = np.cumsum(diff_tph)[:n_cut]
-    tp_l1gt = np.cumsum(diff_tp_l1gt)[:n_cut]
-    fp_count = n_pred - tp
-    return {2: ClassCurve(tp, tph, fp_count, n_gt[2] - tp),
-            1: ClassCurve(tp, tph, fp_count, n_gt[1] - tp_l1gt)}
+        vals = np.stack([np.ones(m.pred.size), (w > 0).astype(float), np.where(w > 0, w, 0.0),
+                         l1.astype(float)])
+        for row in range(4):
+            np.add.at(diff[row], m.cut_lo, vals[row])
+            np.add.at(diff[row], m.cut_hi, -vals[row])
+    matched, tp, tph, matched_l1gt = np.cumsum(diff, axis=1)[:, :n_cut]
+    fp_count = n_pred - matched
+    return {2: ClassCurve(tp, tph, fp_count, n_gt[2] - matched, matched),
+            1: ClassCurve(tp, tph, fp_count, n_gt[1] - matched_l1gt, matched)}
 
 
 def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
                        thresholds: Dict[str, float] = None,
                        classes: Seq[str] = CLASSES,
                        cutoffs: np.ndarray = DEFAULT_CUTOFFS,
-                       pairs: Dict[int, tuple] = None) -> DetectionResult:
+                       pairs: Dict[int, tuple] = None,
+                       aph_recall: str = 'plain') -> DetectionResult:
     """AP/APH of ``pred`` against ``gt`` for every class and both levels.
 
     Args:
@@ -242,6 +290,7 @@ def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
         cutoffs: ascending score cutoffs.
         pairs: ``{label: class_pairs(gt, pred, label)}`` computed once and shared by several
             calls (optional).
+        aph_recall: ``'plain'`` (official, default) or ``'heading'`` (see module doc).
     """
     if iou_type not in ('3d', 'bev'):
         raise ValueError(f"iou_type must be '3d' or 'bev', got {iou_type!r}")
@@ -257,5 +306,5 @@ def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
             result.num_gt[key] = int((~level2).sum() if level == 1 else level2.size)
             has_gt = result.num_gt[key] > 0
             result.ap[key] = curve.ap() if has_gt else float('nan')
-            result.aph[key] = curve.aph() if has_gt else float('nan')
+            result.aph[key] = curve.aph(aph_recall) if has_gt else float('nan')
     return result

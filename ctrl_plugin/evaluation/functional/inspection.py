@@ -79,9 +79,9 @@ def evaluate_inspection(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
         if num_gt == 0:
             continue
         curve = accumulate(frames, index, gt, pred, '3d', thresholds[name], cutoffs)[2]
-        reach = np.flatnonzero(np.nan_to_num(curve.recall, nan=0.0) >= 0.5)
+        reach = np.flatnonzero(curve.recall >= 0.5)
         k50 = int(reach.max()) if reach.size else 0
         htp = accumulate(frames, index, gt, pred, 'bev', htp_iou[name], cutoffs)[2]
         out[name] = InspectionResult(num_gt, totally_missed(frames, pred, num_gt),
-                                     int(curve.fp[k50]), int(htp.tp[0]), float(cutoffs[k50]))
+                                     int(curve.fp[k50]), int(htp.matched[0]), float(cutoffs[k50]))
     return out

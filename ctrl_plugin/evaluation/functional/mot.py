@@ -1,36 +1,65 @@
-"""MOT metrics with Waymo semantics: MOTA, MOTP, miss / mismatch / FP ratios, per class.
+"""MOT metrics with the semantics of Waymo's tracking op: MOTA, MOTP, miss / mismatch / FP
+ratios, per class.
 
-Per class, at LEVEL_2 (every GT with > 0 points), for each score cutoff, each sequence is
-walked frame by frame (CLEAR-MOT, as py-motmetrics does it):
+Per class, at LEVEL_2 (every GT with > 0 points), for each score cutoff (101 by default,
+``0.00 … 1.00``), each sequence is walked frame by frame (CLEAR-MOT's mapping procedure as the
+official ``mot.cc`` implements it), with a one-to-one mapping ``M`` of GT track → prediction
+track carried from frame to frame:
 
-1. a GT that was last matched to prediction track ``h`` keeps ``h`` if ``h`` is in this frame
-   with ``IoU ≥ threshold``;
+1. **continuation**: a pair ``(o, h)`` of ``M`` is kept if both are in this frame and
+   ``IoU(o, h) ≥ threshold``;
 2. the remaining GT and predictions are matched by the Hungarian algorithm maximising IoU
    over pairs with ``IoU ≥ threshold``;
-3. a match whose track differs from the GT's last matched track is a **mismatch** (ID switch).
+3. **mismatches** of a new match ``(o, h)``: +1 if ``M`` mapped ``o`` to another track; +1 if
+   ``M`` mapped ``h`` to another GT ``o'`` that is absent from this frame;
+4. update: ``M[o] = h`` for every match of the frame, and a GT ``o'`` whose track ``h`` was
+   taken by another GT (and that is not matched itself in this frame) is **evicted** from
+   ``M`` — so its later re-acquisition by any track is not a switch.
+
+py-motmetrics differs in 3–4: it keeps ``last[o]`` for ever and never evicts
+(``rules='motmetrics'`` reproduces it, for the cross-check against ``motmetrics``).
 
 ``MOTA = 1 − (misses + FP + mismatches) / #GT``, ``MOTP = mean(1 − IoU)`` over matches (lower
-is better). The reported numbers are those of the cutoff with the best MOTA. Predictions need
-``track_ids ≥ 0``. Default cutoffs are every 0.05 (Waymo uses 0.01 steps; MOTA changes slowly
-with the cutoff and 21 cutoffs keep the cost down).
+is better; 0 without matches). The reported numbers are those of the lowest cutoff with the
+best MOTA; as in the official op, **if no cutoff reaches MOTA > 0 every number is 0** (with
+``rules='motmetrics'``: the best MOTA, however negative, and MOTP NaN without matches).
+Predictions need ``track_ids ≥ 0``.
+
+Speed: the official walk runs once per cutoff; here each frame is processed for all cutoffs
+at once (``(C, K)`` arrays over cutoffs × admissible pairs); the Hungarian step is only run
+where a cutoff's remaining admissible pairs are not already one-to-one, once per distinct
+set of available pairs.
+
+Documented limits (not targets): float32 IoU of the official op near a threshold, and
+duplicate track ids inside one frame (the official op ignores all but one of them; here each
+counts).
 """
 from dataclasses import dataclass
-from typing import Dict
+from typing import Dict, NamedTuple, Tuple
 from typing import Sequence as Seq
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ...geometry import iou_3d
-from .detection import CLASSES, DEFAULT_IOU
+from .detection import CLASSES, DEFAULT_CUTOFFS, DEFAULT_IOU
 from .eval_set import EvalSet
 
-MOT_CUTOFFS = np.round(np.linspace(0.0, 1.0, 21), 2)
+MOT_CUTOFFS = DEFAULT_CUTOFFS
+MOT_RULES = ('waymo', 'motmetrics')
 
 
 @dataclass
 class MOTResult:
-    """MOT numbers of one class at its best cutoff (ratios are fractions of #GT)."""
+    """MOT numbers of one class at its best cutoff (ratios are fractions of #GT).
+
+    Attributes:
+        mota, motp: MOTA and MOTP (mean ``1 − IoU`` of the matches).
+        miss_ratio, mismatch_ratio, fp_ratio: misses, mismatches and FP over #GT.
+        mismatches, matches: counts at the chosen cutoff.
+        num_gt: LEVEL_2 GT boxes of the class (> 0 points).
+        cutoff: the chosen score cutoff (0 when no cutoff has MOTA > 0).
+    """
 
     mota: float
     motp: float
@@ -78,7 +107,8 @@ def _frames(gt: EvalSet, pred: EvalSet, label: int, pairs: tuple = None) -> Dict
     return {k: [f for _, f in sorted(v, key=lambda t: t[0])] for k, v in out.items()}
 
 
-def _count(sequences: Dict[str, list], cutoff: float, thr: float) -> tuple:
+def _count_motmetrics(sequences: Dict[str, list], cutoff: float, thr: float) -> tuple:
+    """py-motmetrics' rules at one cutoff: ``last[gt]`` kept for ever, no eviction."""
     misses = fps = mismatches = matches = 0
     dist = 0.0
     for frames in sequences.values():
@@ -121,21 +151,138 @@ def _count(sequences: Dict[str, list], cutoff: float, thr: float) -> tuple:
     return misses, fps, mismatches, matches, dist
 
 
+class _Counts(NamedTuple):
+    """Per-cutoff ``(C,)`` totals of one class."""
+
+    misses: np.ndarray
+    fps: np.ndarray
+    mismatches: np.ndarray
+    matches: np.ndarray
+    dist: np.ndarray
+
+
+def _dense(ids: np.ndarray) -> Tuple[np.ndarray, int]:
+    uniq, inv = np.unique(ids, return_inverse=True)
+    return inv.astype(np.int64), len(uniq)
+
+
+def _count_waymo(sequences: Dict[str, list], cutoffs: np.ndarray, thr: float) -> _Counts:
+    """The official walk (module doc) for all cutoffs at once."""
+    n_c = len(cutoffs)
+    tot = _Counts(*(np.zeros(n_c) for _ in range(5)))
+    for frames in sequences.values():
+        g_all, n_g = _dense(np.concatenate([f.gt_ids for f in frames] + [np.zeros(0, int)]))
+        p_all, n_p = _dense(np.concatenate([f.pred_ids for f in frames] + [np.zeros(0, int)]))
+        gm = np.full((n_c, max(n_g, 1)), -1, np.int64)   # M: GT → prediction track
+        pm = np.full((n_c, max(n_p, 1)), -1, np.int64)   # its inverse
+        go = po = 0
+        for fr in frames:
+            gid, pid = g_all[go:go + len(fr.gt_ids)], p_all[po:po + len(fr.pred_ids)]
+            go, po = go + len(gid), po + len(pid)
+            inside = cutoffs[:, None] <= fr.pred_scores[None, :]          # (C, P)
+            n_in = inside.sum(axis=1)
+            ii, jj = np.nonzero(fr.iou >= thr)
+            if ii.size == 0:
+                tot.misses[:] += len(gid)
+                tot.fps[:] += n_in
+                continue
+            piou = fr.iou[ii, jj]
+            pg, pp = gid[jj], pid[ii]                                     # (K,) track ids
+            cont = inside[:, ii] & (gm[:, pg] == pp[None, :])             # (C, K)
+            used_p = np.zeros_like(inside)
+            used_g = np.zeros((n_c, len(gid)), bool)
+            cr, ck = np.nonzero(cont)
+            used_p[cr, ii[ck]] = True
+            used_g[cr, jj[ck]] = True
+            avail = inside[:, ii] & ~used_p[:, ii] & ~used_g[:, jj]
+            deg_p = np.zeros_like(used_p, dtype=np.int64)
+            deg_g = np.zeros_like(used_g, dtype=np.int64)
+            ar, ak = np.nonzero(avail)
+            np.add.at(deg_p, (ar, ii[ak]), 1)
+            np.add.at(deg_g, (ar, jj[ak]), 1)
+            matched = cont | (avail & (deg_p[:, ii] == 1) & (deg_g[:, jj] == 1))
+            hard = avail & ~matched
+            if hard.any():
+                _hungarian(matched, avail, np.flatnonzero(hard.any(axis=1)), ii, jj, piou)
+            n_match = matched.sum(axis=1)
+            tot.misses[:] += len(gid) - n_match
+            tot.fps[:] += n_in - n_match
+            tot.matches[:] += n_match
+            tot.dist[:] += (matched * (1.0 - piou)[None, :]).sum(axis=1)
+            # mismatches and the mapping update, over the matched (cutoff, pair) cells
+            mr, mk = np.nonzero(matched)
+            mg, mp = pg[mk], pp[mk]
+            prev, other = gm[mr, mg], pm[mr, mp]
+            present = np.zeros(max(n_g, 1), bool)
+            present[gid] = True
+            newly = np.zeros((n_c, max(n_g, 1)), bool)
+            newly[mr, mg] = True
+            switch = (prev >= 0) & (prev != mp)
+            taken = (other >= 0) & (other != mg)
+            mism = switch.astype(np.int64) + (taken & ~present[np.maximum(other, 0)])
+            np.add.at(tot.mismatches, mr, mism)
+            evict = taken & ~newly[mr, np.maximum(other, 0)]
+            gm[mr[evict], other[evict]] = -1
+            pm[mr[switch], prev[switch]] = -1
+            gm[mr, mg] = mp
+            pm[mr, mp] = mg
+    return tot
+
+
+def _hungarian(matched: np.ndarray, avail: np.ndarray, cut_rows: np.ndarray, ii: np.ndarray,
+               jj: np.ndarray, piou: np.ndarray) -> None:
+    """Fill ``matched[c]`` for the cutoffs ``cut_rows`` whose available admissible pairs are
+    not one-to-one: one Hungarian solve per distinct availability row."""
+    uniq, inverse = np.unique(avail[cut_rows], axis=0, return_inverse=True)
+    for u, row in enumerate(uniq):
+        ks = np.flatnonzero(row)
+        ps, pi = np.unique(ii[ks], return_inverse=True)
+        gs, gi = np.unique(jj[ks], return_inverse=True)
+        weight = np.zeros((len(ps), len(gs)))
+        weight[pi, gi] = piou[ks]
+        r, c = linear_sum_assignment(weight, maximize=True)
+        lookup = np.full((len(ps), len(gs)), -1)
+        lookup[pi, gi] = ks
+        chosen = lookup[r, c]
+        chosen = chosen[chosen >= 0]
+        for cut in cut_rows[inverse.ravel() == u]:
+            matched[cut, ks] = False
+            matched[cut, chosen] = True
+
+
 def evaluate_mot(gt: EvalSet, pred: EvalSet, thresholds: Dict[str, float] = None,
                  classes: Seq[str] = CLASSES, cutoffs: np.ndarray = MOT_CUTOFFS,
-                 pairs: Dict[int, tuple] = None) -> Dict[str, MOTResult]:
-    """MOT metrics per class name (classes without GT are absent); ``pairs`` as in
-    :func:`~.detection.evaluate_detection`."""
+                 pairs: Dict[int, tuple] = None, rules: str = 'waymo') -> Dict[str, MOTResult]:
+    """MOT metrics per class name (classes without GT are absent).
+
+    Args:
+        gt, pred: :class:`EvalSet` with shared ``frame_id`` values; ``pred.track_ids ≥ 0``.
+        thresholds: class name → IoU threshold (default vehicle 0.7, others 0.5).
+        classes: class names in label order.
+        cutoffs: ascending score cutoffs (default the official 101).
+        pairs: ``{label: class_pairs(gt, pred, label)}`` as in
+            :func:`~.detection.evaluate_detection` (optional, saves the IoU).
+        rules: ``'waymo'`` (official, default) or ``'motmetrics'`` (py-motmetrics' mismatch
+            rule and reporting; see the module doc).
+    """
+    if rules not in MOT_RULES:
+        raise ValueError(f'evaluate_mot: rules must be one of {MOT_RULES}, got {rules!r}')
     thresholds = dict(DEFAULT_IOU if thresholds is None else thresholds)
+    cutoffs = np.asarray(cutoffs, np.float64)
     results = {}
     for label, name in enumerate(classes):
         num_gt = int(((gt.labels == label) & (gt.num_points != 0)).sum())
         if num_gt == 0:
             continue
         seqs = _frames(gt, pred, label, pairs[label] if pairs else None)
+        if rules == 'waymo':
+            results[name] = _best_waymo(_count_waymo(seqs, cutoffs, thresholds[name]),
+                                        cutoffs, num_gt)
+            continue
         best = None
         for cutoff in cutoffs:
-            misses, fps, mism, matches, dist = _count(seqs, float(cutoff), thresholds[name])
+            misses, fps, mism, matches, dist = _count_motmetrics(seqs, float(cutoff),
+                                                                 thresholds[name])
             mota = 1.0 - (misses + fps + mism) / num_gt
             if best is None or mota > best.mota:
                 best = MOTResult(mota, dist / matches if matches else float('nan'),
@@ -143,3 +290,17 @@ def evaluate_mot(gt: EvalSet, pred: EvalSet, thresholds: Dict[str, float] = None
                                  num_gt, float(cutoff))
         results[name] = best
     return results
+
+
+def _best_waymo(counts: _Counts, cutoffs: np.ndarray, num_gt: int) -> MOTResult:
+    """The official choice: the lowest cutoff with the highest MOTA, if that MOTA is > 0;
+    otherwise every number is 0."""
+    mota = 1.0 - (counts.misses + counts.fps + counts.mismatches) / num_gt
+    k = int(np.argmax(mota))
+    if not mota[k] > 0:
+        return MOTResult(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, num_gt, 0.0)
+    m = counts.matches[k]
+    return MOTResult(float(mota[k]), float(counts.dist[k] / m) if m else 0.0,
+                     float(counts.misses[k] / num_gt), float(counts.mismatches[k] / num_gt),
+                     float(counts.fps[k] / num_gt), int(counts.mismatches[k]), int(m), num_gt,
+                     float(cutoffs[k]))

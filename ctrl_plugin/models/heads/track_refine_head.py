@@ -5,7 +5,8 @@ C channels. All coordinates in the tracks' reference poses (metres).
 
 Grouping: a point of track b belongs to proposal i of the same track when it lies inside the
 proposal expanded by ``roi_margin`` metres (every frame of the track, not just the
-proposal's own); at most ``max_points_per_roi`` random pairs per proposal are kept. Pair
+proposal's own); at most ``max_points_per_roi`` random pairs per proposal are kept (a fixed
+seed per track at inference, so a track's result does not depend on its batch). Pair
 features: the backbone's point features, the point in the proposal's box frame normalised
 by ``(l, w, h)`` (3), a flag "point from the proposal's own frame", the time difference
 ``0.01 · (point frame − proposal frame)`` and the proposal score. ``num_blocks`` PointNet
@@ -35,8 +36,6 @@ from ...geometry import point_box_pairs
 from ..segment_ops import segment_max
 from ..task_modules.box_coder import decode, encode
 
-_TRACK_SPACING = 10_000.0  # metres between tracks when all are grouped in one call
-
 
 class RoiPairs(NamedTuple):
     """Grouping result: ``point_idx (K,)``, ``roi_idx (K,)`` (int64)."""
@@ -45,27 +44,60 @@ class RoiPairs(NamedTuple):
     roi_idx: torch.Tensor
 
 
+def _by_track(batch: torch.Tensor, num_tracks: int):
+    order = torch.argsort(batch, stable=True)
+    ends = torch.cumsum(torch.bincount(batch, minlength=num_tracks), 0).tolist()
+    starts = [0] + ends[:-1]
+    return [order[a:b] for a, b in zip(starts, ends)]
+
+
 def group_points(xyz: torch.Tensor, point_batch: torch.Tensor, proposals: torch.Tensor,
                  proposal_batch: torch.Tensor, margin: float, max_points: int,
-                 generator: torch.Generator = None) -> RoiPairs:
+                 generator: torch.Generator = None, seed: Optional[int] = None) -> RoiPairs:
     """Pairs of (point, proposal) of the same track with the point inside the proposal grown
-    by ``margin`` m on each side; at most ``max_points`` random pairs per proposal."""
-    shift_p = torch.zeros_like(xyz)
-    shift_p[:, 0] = point_batch.to(xyz.dtype) * _TRACK_SPACING
+    by ``margin`` m on each side; at most ``max_points`` random pairs per proposal.
+
+    Each track is grouped on its own (points are never compared with another track's boxes),
+    so a track's pairs do not depend on the other tracks of the batch. The random choice
+    among a proposal's pairs draws from ``generator`` (or torch's global generator); with
+    ``seed`` each track instead draws from its own generator seeded with ``seed``, so the
+    choice is also independent of the batch (used at inference).
+
+    Args:
+        xyz: ``(P, 3)`` points; point_batch: ``(P,)`` track index of each point.
+        proposals: ``(F, 7)`` boxes; proposal_batch: ``(F,)`` track index of each proposal.
+        margin: metres added on each side of every proposal.
+        max_points: pairs kept per proposal (0: all).
+    """
+    empty = torch.zeros(0, dtype=torch.long, device=xyz.device)
+    if xyz.shape[0] == 0 or proposals.shape[0] == 0:
+        return RoiPairs(empty, empty)
     boxes = proposals.detach().clone()
-    boxes[:, 0] += proposal_batch.to(boxes.dtype) * _TRACK_SPACING
     boxes[:, 3:6] += 2 * margin
     boxes[:, 2] -= margin
-    pairs = point_box_pairs((xyz + shift_p).detach(), boxes)
-    pi, ri = pairs.point_idx, pairs.box_idx
-    if pi.numel() and max_points:
-        key = torch.rand(pi.numel(), generator=generator, device=pi.device)
-        order = torch.argsort(ri.to(key.dtype) * 2 + key)  # by proposal, random inside
-        pi, ri = pi[order], ri[order]
-        first = torch.searchsorted(ri, ri)
-        keep = (torch.arange(ri.numel(), device=ri.device) - first) < max_points
-        pi, ri = pi[keep], ri[keep]
-    return RoiPairs(pi, ri)
+    num_tracks = int(max(point_batch.max(), proposal_batch.max())) + 1
+    pis, ris = [], []
+    for pidx, ridx in zip(_by_track(point_batch.long(), num_tracks),
+                          _by_track(proposal_batch.long(), num_tracks)):
+        if pidx.numel() == 0 or ridx.numel() == 0:
+            continue
+        pairs = point_box_pairs(xyz[pidx].detach(), boxes[ridx])
+        pi, ri = pairs.point_idx, pairs.box_idx  # local to the track
+        if pi.numel() and max_points:
+            gen = generator
+            if seed is not None:
+                gen = torch.Generator().manual_seed(int(seed))
+            key = torch.rand(pi.numel(), generator=gen).to(pi.device)
+            order = torch.argsort(ri.to(key.dtype) * 2 + key)  # by proposal, random inside
+            pi, ri = pi[order], ri[order]
+            first = torch.searchsorted(ri, ri)
+            keep = (torch.arange(ri.numel(), device=ri.device) - first) < max_points
+            pi, ri = pi[keep], ri[keep]
+        pis.append(pidx[pi])
+        ris.append(ridx[ri])
+    if not pis:
+        return RoiPairs(empty, empty)
+    return RoiPairs(torch.cat(pis), torch.cat(ris))
 
 
 @MODELS.register_module()
@@ -133,7 +165,7 @@ class TrackRefineHead(BaseModule):
         by the track context only; missing = all observed)."""
         num = proposals.shape[0]
         pairs = group_points(xyz, point_batch, proposals, proposal_batch, self.roi_margin,
-                             self.max_points)
+                             self.max_points, seed=None if self.training else 0)
         pi, ri = pairs.point_idx, pairs.roi_idx
         box = proposals[ri]
         d = xyz[pi] - box[:, :3]

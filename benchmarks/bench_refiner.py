@@ -2,12 +2,14 @@
 
 Quality (from the metric JSONs that ``tools/evaluate.py --json`` writes)::
 
-    python benchmarks/bench_refiner.py quality --tracks work_dirs/main/tracks/val_eval.json \
-        --refined work_dirs/main/refined/val_eval.json \
-        [--smoothing work_dirs/main/smoothed/val_eval.json]
+    python benchmarks/bench_refiner.py quality --tracks W/tracks/test_eval.json \
+        --refined W/refined/test_eval.json --baseline smoothing=W/smoothed/test_eval.json \
+        --baseline rescoring=W/rescored/test_eval.json \
+        --baseline "smoothing + rescoring=W/smoothed_rescored/test_eval.json"
 
-Target (issue 6): refined tracks beat the tracker output by >= +5 vehicle (Car) L2 APH and
-raise the Car H-TP. Every class is printed, and the smoothing baseline when given.
+Targets (issue 11, meant for the **test** split): for every class, refined L2 APH ≥ the best
+points-free baseline + 2 and strict-IoU L2 AP ≥ the best baseline's; vehicle (Car) L2 APH ≥
+the tracks + 6. Every class and stage is printed.
 
 Speed::
 
@@ -29,29 +31,47 @@ import resource
 import sys
 import time
 
-QUALITY_GAIN = 5.0  # Car L2 APH points over the tracker
+QUALITY_GAIN = 6.0  # Car L2 APH points over the tracker
+BASELINE_MARGIN = 2.0  # L2 APH points over the best baseline, every class
+CLASSES = ('Car', 'Pedestrian', 'Cyclist')
 SPEED_TARGET_S = 60.0
 SPEED_TRACKS = 150
 
 
 def quality(args) -> bool:
-    """Print the per-class comparison; True when the Car targets hold."""
+    """Print the per-class comparison and the targets; True when all hold."""
     from ctrl_plugin.evaluation.functional import stage_table
-    stages = [('tracks', args.tracks), ('refined', args.refined)]
-    if args.smoothing:
-        stages.insert(1, ('smoothing', args.smoothing))
+    stages = [('tracks', args.tracks)]
+    for spec in args.baseline or []:
+        name, sep, path = spec.partition('=')
+        if not sep or not name or not path:
+            raise SystemExit(f'--baseline {spec!r}: expected NAME=path/to/metrics.json')
+        stages.append((name, path))
+    stages.append(('refined', args.refined))
     metrics = {}
     for name, path in stages:
         with open(path) as fh:
             metrics[name] = json.load(fh)
     print(stage_table(list(metrics.items()), reference='tracks'))
     r, t = metrics['refined'], metrics['tracks']
+    base = [n for n, _ in stages if n not in ('tracks', 'refined')]
+    ok = True
     gain = 100 * (r['Car/L2_3D_APH'] - t['Car/L2_3D_APH'])
-    htp = r.get('Car/H-TP_%', 0.0) > t.get('Car/H-TP_%', 0.0)
-    print(f'target: Car L2 APH +{QUALITY_GAIN:.0f} over the tracker -> {gain:+.2f} '
-          f'({"yes" if gain >= QUALITY_GAIN else "NO"}); Car H-TP raised -> '
-          f'{"yes" if htp else "NO"}')
-    return gain >= QUALITY_GAIN and htp
+    ok &= gain >= QUALITY_GAIN
+    print(f'target: Car L2 APH ≥ tracks + {QUALITY_GAIN:.0f} -> {gain:+.2f} '
+          f'({"yes" if gain >= QUALITY_GAIN else "NO"})')
+    for cls in CLASSES if base else ():
+        best = max(base, key=lambda n: metrics[n][f'{cls}/L2_3D_APH'])
+        margin = 100 * (r[f'{cls}/L2_3D_APH'] - metrics[best][f'{cls}/L2_3D_APH'])
+        strict = max(metrics[n][f'{cls}/L2_3D_AP_strict'] for n in base)
+        s_ok = r[f'{cls}/L2_3D_AP_strict'] >= strict
+        m_ok = margin >= BASELINE_MARGIN
+        ok &= s_ok and m_ok
+        print(f'target: {cls} L2 APH ≥ best baseline ({best}) + {BASELINE_MARGIN:.0f} -> '
+              f'{margin:+.2f} ({"yes" if m_ok else "NO"}); strict L2 AP '
+              f'{100 * r[f"{cls}/L2_3D_AP_strict"]:.2f} vs best baseline {100 * strict:.2f} '
+              f'({"yes" if s_ok else "NO"})')
+    return bool(ok)
 
 
 def _build(config: str, checkpoint: str, manifest: str):
@@ -144,7 +164,8 @@ def main(argv=None) -> int:
     q = sub.add_parser('quality')
     q.add_argument('--tracks', required=True)
     q.add_argument('--refined', required=True)
-    q.add_argument('--smoothing')
+    q.add_argument('--baseline', action='append', metavar='NAME=JSON',
+                   help='a points-free baseline and its metric JSON (repeat)')
     s = sub.add_parser('speed')
     s.add_argument('config')
     s.add_argument('checkpoint')

@@ -64,22 +64,20 @@ def pandaset_sequence(tmp_path_factory):
     return write_sequence(root, reader.name, reader, reader.metainfo)
 
 
-@pytest.fixture
-def tiny_track_db(tmp_path):
-    """A tiny track database: (manifest path, sequence root) for TrackDataset configs."""
+def _track_db(tmp_path, name: str, columns: int, metainfo: dict):
     import json
 
     from ctrl_plugin.structures import FrameDetections, SequenceDetections
     from ctrl_plugin.trackdata import build_sequence_track_data, write_database
     from ctrl_plugin.tracking import track_sequence
-    seq_root = tmp_path / 'tdb_seqs'
-    seq = write_sequence(seq_root, 'tiny', make_frames(12), {})
+    seq_root = tmp_path / f'{name}_seqs'
+    seq = write_sequence(seq_root, 'tiny', make_frames(12, columns=columns), metainfo)
     # one track per class: the car, and two copies 8 m and 16 m aside labelled 1 and 2
     dets = SequenceDetections('tiny', [FrameDetections(
         np.concatenate([f.gt.bboxes_3d + [0.3 + dx, 0, 0, 0, 0, 0, 0] for dx in (0, 8, 16)]),
         [0.8, 0.7, 0.6], [0, 1, 2]) for f in seq.frames])
     ts = track_sequence(dets, seq.timestamps, seq.poses)
-    out = tmp_path / 'tdb'
+    out = tmp_path / name
     out.mkdir()
     recs, gt, meta, stats = build_sequence_track_data(seq, ts, max_points=64)
     write_database(str(out / 'tiny.npz'), 'tiny', recs, gt, meta)
@@ -87,3 +85,18 @@ def tiny_track_db(tmp_path):
     manifest.write_text(json.dumps(dict(split='val', sequences=[dict(
         name='tiny', file='tiny.npz', tracks=stats.tracks)], meta={})))
     return manifest, seq_root
+
+
+@pytest.fixture
+def tiny_track_db(tmp_path):
+    """A tiny track database: (manifest path, sequence root) for TrackDataset configs;
+    points ``x, y, z, intensity, f4`` + ``time_enc`` (the synthetic layout, 6 columns)."""
+    return _track_db(tmp_path, 'tdb', 5, {})
+
+
+@pytest.fixture
+def tiny_waymo_track_db(tmp_path):
+    """As :func:`tiny_track_db` with Waymo's point layout: ``x, y, z, intensity, elongation,
+    mask_index`` + ``time_enc`` (7 columns)."""
+    from ctrl_plugin.data.waymo_infos import WAYMO_POINT_COLUMNS
+    return _track_db(tmp_path, 'tdb_waymo', 6, dict(point_columns=WAYMO_POINT_COLUMNS))

@@ -100,8 +100,26 @@ def test_mmengine_load_needs_the_fix(tmp_path):
     assert fixed.returncode == 0, fixed.stderr[-2000:]
 
 
-def test_plain_torch_load_stays_safe(tmp_path):
-    import os
-    torch.save({'fn': os.getcwd}, tmp_path / 'unsafe.pth')
-    with pytest.raises(Exception, match='weights_only|Unsupported global'):
-        torch.load(tmp_path / 'unsafe.pth', weights_only=True)
+def test_plain_torch_load_stays_safe_after_the_fix(tmp_path):
+    """The fix only widens mmengine's local loader (load_from / --resume): in a process that
+    imported ctrl_plugin, torch.load with its default still refuses an unsafe pickle, and
+    no global such as getattr was allow-listed for the whole process."""
+    code = textwrap.dedent(f'''
+        import os, torch, ctrl_plugin
+        from ctrl_plugin import compat
+        assert compat.APPLIED['mmengine_checkpoints']
+        path = {str(tmp_path / 'unsafe.pth')!r}
+        torch.save({{'fn': os.getcwd}}, path)
+        assert getattr not in torch.serialization.get_safe_globals()
+        try:
+            torch.load(path)
+        except Exception as err:
+            assert 'weights_only' in str(err) or 'Unsupported global' in str(err), err
+        else:
+            raise SystemExit('torch.load accepted an unsafe pickle')
+        from mmengine.runner.checkpoint import _load_checkpoint
+        assert _load_checkpoint(path, map_location='cpu')['fn'] is os.getcwd
+        print('SAFE_OK')
+    ''')
+    run = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert run.returncode == 0 and 'SAFE_OK' in run.stdout, run.stderr[-2000:]

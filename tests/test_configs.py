@@ -26,14 +26,14 @@ def test_configs_exist():
 
 
 @pytest.mark.parametrize('path', CONFIGS, ids=lambda p: str(p.relative_to(CONFIG_DIR)))
-def test_config_builds(path, tiny_sequence, tiny_track_db):
+def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db):
     for base in _bases(path):
         assert not _bases((path.parent / base).resolve()), f'{path}: more than one _base_ level'
     cfg = Config.fromfile(str(path))
     assert 'ctrl_plugin' in cfg.custom_imports['imports']
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     root, _ = tiny_sequence
-    manifest, seq_root = tiny_track_db
+    manifest, seq_root = tiny_waymo_track_db if path.parent.name == 'ctrl' else tiny_track_db
     built = 0
     for split in ('train', 'val', 'test'):
         loader = cfg.get(f'{split}_dataloader')
@@ -68,3 +68,33 @@ def test_config_builds(path, tiny_sequence, tiny_track_db):
                 ev['seq_root'] = str(seq_root)
             METRICS.build(ev)
     assert built, f'{path} declares nothing to build'
+
+
+WAYMO_REFINER_CONFIGS = sorted((CONFIG_DIR / 'ctrl').glob('*.py'))
+
+
+@pytest.mark.parametrize('path', WAYMO_REFINER_CONFIGS, ids=lambda p: p.name)
+def test_waymo_refiner_config_trains_one_step_on_waymo_layout(path, tiny_waymo_track_db):
+    """The paper configs run on Waymo-layout track databases (7 point columns): one
+    training step of the model as configured, through the registry."""
+    import torch
+
+    from ctrl_plugin.datasets.transforms import collate_tracks
+    cfg = Config.fromfile(str(path))
+    init_default_scope('mmdet3d')
+    manifest, _ = tiny_waymo_track_db
+    dataset = DATASETS.build(dict(cfg.train_dataloader.dataset, ann_file=str(manifest)))
+    batch = collate_tracks([dataset[i] for i in range(min(2, len(dataset)))])
+    assert batch['points'].shape[1] == 7
+    torch.manual_seed(0)
+    model = MODELS.build(cfg.model)
+    losses = model.loss(**model.data_preprocessor(batch, True))
+    loss = sum(losses.values())
+    assert torch.isfinite(loss)
+    loss.backward()
+    assert model.backbone.input_conv[0].weight.grad.abs().sum() > 0
+    # a synthetic-layout (6-column) database is refused with a message, not a spconv assert
+    batch6 = dict(batch, points=batch['points'][:, :6])
+    import re
+    with pytest.raises(ValueError, match=re.escape('feature_columns')):
+        model.loss(**model.data_preprocessor(batch6, True))

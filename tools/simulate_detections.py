@@ -15,7 +15,12 @@ import sys
 from mmengine.utils import ProgressBar
 
 from ctrl_plugin.data import read_sequences
-from ctrl_plugin.detection import PRESETS, SimulatedDetector, detections_from_results
+from ctrl_plugin.detection import (
+    DEFAULT_PRESET,
+    PRESETS,
+    SimulatedDetector,
+    detections_from_results,
+)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -23,7 +28,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('gt', help='directory of sequences')
     parser.add_argument('--out', required=True)
-    parser.add_argument('--preset', default='waymo_offline', choices=sorted(PRESETS))
+    parser.add_argument('--preset', default=DEFAULT_PRESET, choices=sorted(PRESETS),
+                        help='detector error model (waymo_offline: v1, before issue 11)')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--from-results', help='mmdet3d results pickle to convert instead')
     return parser.parse_args(argv)

@@ -13,8 +13,9 @@ import argparse
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
-from ctrl_plugin.data.synthetic import PRESETS, generate_split, sequence_name
+from ctrl_plugin.data.synthetic import PRESETS, generate_split, sequence_name, sequence_up_to_date
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -48,10 +49,12 @@ def main(argv=None) -> int:
     else:
         from mmengine.utils import ProgressBar
         jobs = []
+        seq_cfg = cfg if args.frames is None else replace(
+            cfg, world=replace(cfg.world, num_frames=args.frames))
         for split in splits:
             for seed in cfg.splits[split]:
                 dst = os.path.join(args.out, args.preset, split, sequence_name(seed))
-                if args.overwrite or not os.path.isfile(os.path.join(dst, 'sequence.pkl')):
+                if args.overwrite or not sequence_up_to_date(dst, seq_cfg):
                     jobs.append((args.out, args.preset, split, seed, args.overwrite,
                                  args.frames))
         print(f'{len(jobs)} sequence(s) to generate with {args.workers} workers')

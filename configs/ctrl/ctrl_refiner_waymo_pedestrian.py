@@ -10,6 +10,13 @@ data_root = 'data/waymo_ctrl/'
 train_manifest = data_root + 'trackdata/train/manifest.json'
 val_manifest = data_root + 'trackdata/val/manifest.json'
 val_seq_root = data_root + 'sequences/val'
+# Waymo track databases: x, y, z, intensity, elongation, mask_index, time_enc (7 columns);
+# the backbone reads 6 of them, intensity and elongation squashed by tanh (as FSD does)
+point_columns = 7  # columns of a Waymo track database
+waymo_feature_columns = [0, 1, 2, 3, 4, 6]
+
+model = dict(feature_columns=waymo_feature_columns, tanh_columns=[3, 4],
+             backbone=dict(in_channels=len(waymo_feature_columns)))
 
 train_dataloader = dict(dataset=dict(ann_file=train_manifest, classes=class_names,
                                      repeat_factors=dict()))

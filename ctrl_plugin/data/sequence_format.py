@@ -166,12 +166,14 @@ def read_sequence(path: PathLike) -> Sequence:
 
 
 def list_sequences(root: PathLike) -> List[str]:
-    """Sorted names of the sequence directories directly under ``root``."""
+    """Sorted names of the sequence directories directly under ``root`` (hidden directories,
+    such as the temporary and ``.old`` ones of an interrupted atomic write, are not
+    sequences)."""
     root = os.fspath(root)
     if not os.path.isdir(root):
         raise FileNotFoundError(f'sequence root {root} does not exist')
-    return sorted(d for d in os.listdir(root)
-                  if os.path.isfile(os.path.join(root, d, INFO_FILE)))
+    return sorted(d for d in os.listdir(root) if not d.startswith('.')
+                  and os.path.isfile(os.path.join(root, d, INFO_FILE)))
 
 
 def read_sequences(root: PathLike) -> List[Sequence]:

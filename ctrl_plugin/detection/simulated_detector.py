@@ -15,7 +15,18 @@ points (all in the frame's ego frame):
   box's true quality; **class confusion** with ``confusion``; NMS-style **duplicates** (a
   shifted copy with a lower score) with ``duplicate_prob``.
 * **false positives** on clutter: ``fp_per_frame`` (Poisson) boxes centred on points that are
-  above the ground and outside every GT box (walls, poles, vegetation), low scores mostly.
+  above the ground and outside every GT box (walls, poles, vegetation), drawn afresh every
+  frame. Their score is ``Beta(fp_score_beta)`` (preset ``waymo_offline``, v1), or — with
+  ``fp_quality_beta`` set (v2) — the same score model as true positives with a latent
+  quality ``q ~ Beta(fp_quality_beta)`` in place of the true IoU, so that TP and FP scores
+  overlap.
+* **persistent false positives** (``persistent``, v2): static clutter sites that fire over
+  runs of consecutive frames with boxes fitted to their points
+  (:mod:`.persistent_clutter`), so FP-born tracks have long multi-observation histories.
+
+Presets: ``waymo_offline_v2`` (the default since issue 11: persistent FPs, overlapping
+scores) and ``waymo_offline`` (v1, kept to reproduce the earlier numbers). Both were tuned on
+the ``bench`` train seeds only (``tools/tune_simulated_detector.py`` prints the statistics).
 
 Deterministic for a given ``seed`` and sequence name. Nothing here is used at inference
 of the later stages; it only writes detection files.
@@ -29,6 +40,13 @@ import numpy as np
 
 from ..geometry import iou_3d, points_in_boxes_index, wrap_yaw
 from ..structures import FrameDetections, Sequence, SequenceDetections
+from .persistent_clutter import (
+    PersistentClutterConfig,
+    draw_sites,
+    initial_state,
+    site_detections,
+    step_state,
+)
 
 
 @dataclass
@@ -83,22 +101,34 @@ class SimulatedDetectorConfig:
     fp_class_probs: tuple = (0.4, 0.4, 0.2)
     fp_score_beta: tuple = (1.5, 5.0)
     ground_clearance: float = 0.4
+    fp_quality_beta: Optional[tuple] = None
+    persistent: Optional[PersistentClutterConfig] = None
 
 
-PRESETS = {'waymo_offline': SimulatedDetectorConfig()}
+def _v2() -> SimulatedDetectorConfig:
+    """Preset ``waymo_offline_v2``: persistent clutter FPs, FP scores from the TP score
+    model (tuned on the bench train seeds with ``tools/tune_simulated_detector.py``)."""
+    return SimulatedDetectorConfig(
+        fp_per_frame=0.8, fp_quality_beta=(2.0, 4.0),
+        persistent=PersistentClutterConfig(rate=2.5, class_probs=(0.55, 0.3, 0.15),
+                                           quality_beta=(2.5, 3.5)))
+
+
+PRESETS = {'waymo_offline': SimulatedDetectorConfig(), 'waymo_offline_v2': _v2()}
+DEFAULT_PRESET = 'waymo_offline_v2'
 
 
 class SimulatedDetector:
     """Simulated base detector (no registry needed; deterministic per seed and sequence).
 
     Args:
-        config: error model (default: the ``waymo_offline`` preset).
+        config: error model (default: the ``waymo_offline_v2`` preset).
         seed: base random seed, combined with each sequence's name.
     """
 
     def __init__(self, *, config: Optional[SimulatedDetectorConfig] = None,
                  seed: int = 0) -> None:
-        self.config = config or SimulatedDetectorConfig()
+        self.config = config or PRESETS[DEFAULT_PRESET]
         self.seed = int(seed)
 
     def detect_sequence(self, seq: Sequence, load_points: bool = True) -> SequenceDetections:
@@ -111,12 +141,47 @@ class SimulatedDetector:
             if frame.gt is None:
                 raise ValueError(f'sequence {seq.name!r}: frames[{i}] has no GT; the '
                                  'simulated detector needs GT')
+        pc = cfg.persistent if load_points else None
+        if pc is not None:
+            site_rng = np.random.default_rng([self.seed, zlib.crc32(seq.name.encode()), 1])
+            sampled = []
+            for i in range(0, len(seq), pc.stride):
+                pts = seq.load_points(i)
+                sampled.append((pts, self._gt_index(pts, seq.frames[i].gt), seq.poses[i]))
+            sites = draw_sites(sampled, [cfg.classes[c].size_prior for c in range(3)], pc,
+                               site_rng)
+            firing = initial_state(len(sites.label), pc, site_rng)
+        for i, frame in enumerate(seq.frames):
             points = seq.load_points(i) if load_points else None
-            frames.append(self._frame(frame.gt, points, state, rng, cfg))
+            det = self._frame(frame.gt, points, state, rng, cfg)
+            if pc is not None:
+                extra = site_detections(sites, firing, points, self._gt_index(points, frame.gt),
+                                        seq.poses[i], pc, site_rng)
+                firing = step_state(firing, pc, site_rng)
+                if len(extra.labels):
+                    scores = [self._score(q, n, site_rng) for q, n in zip(extra.quality,
+                                                                          extra.num_points)]
+                    det = FrameDetections(np.concatenate([det.bboxes_3d, extra.boxes]),
+                                          np.concatenate([det.scores, scores]),
+                                          np.concatenate([det.labels, extra.labels]))
+            frames.append(det)
         return SequenceDetections(seq.name, frames, dict(
             detector='SimulatedDetector', seed=self.seed, classes=list(seq.classes)))
 
     # ----------------------------------------------------------------------------------
+    @staticmethod
+    def _gt_index(points: np.ndarray, gt) -> np.ndarray:
+        if len(gt) == 0 or len(points) == 0:
+            return np.full(len(points), -1, np.int64)
+        return np.asarray(points_in_boxes_index(points[:, :3], gt.bboxes_3d))
+
+    def _score(self, quality: float, num_points: int, rng) -> float:
+        """The score model: ``σ(a·(q − 0.5) + b·log(1+n)/log(201) + c + ε)``."""
+        cfg = self.config
+        return 1 / (1 + math.exp(-(cfg.score_a * (float(quality) - 0.5) + cfg.score_b
+                                   * math.log1p(num_points) / math.log(201) + cfg.score_c
+                                   + rng.normal(0, cfg.score_noise))))
+
     def _track_state(self, tid: str, label: int, rng, state: dict) -> dict:
         if tid not in state:
             m = self.config.classes[label]
@@ -150,9 +215,7 @@ class SimulatedDetector:
             noisy = np.array([k[2] for k in kept])
             true_iou = iou_3d(noisy, gt.bboxes_3d[[k[0] for k in kept]], aligned=True)
             for (_, label, box, n), q in zip(kept, true_iou):
-                score = 1 / (1 + math.exp(-(cfg.score_a * (float(q) - 0.5) + cfg.score_b
-                                            * math.log1p(n) / math.log(201) + cfg.score_c
-                                            + rng.normal(0, cfg.score_noise))))
+                score = self._score(q, n, rng)
                 if rng.random() < cfg.classes[label].confusion:
                     label = int(rng.choice([c for c in (0, 1, 2) if c != label and c != 0]
                                            or [label]))
@@ -167,7 +230,7 @@ class SimulatedDetector:
                     scores.append(score * rng.uniform(0.3, 0.7))
                     labels.append(label)
         if points is not None:
-            self._false_positives(gt, points, rng, cfg, boxes, scores, labels)
+            self._false_positives(gt, points, rng, cfg, boxes, scores, labels, self._score)
         if not boxes:
             return FrameDetections.empty()
         return FrameDetections(np.array(boxes), np.array(scores), np.array(labels))
@@ -191,7 +254,7 @@ class SimulatedDetector:
         return box
 
     @staticmethod
-    def _false_positives(gt, points, rng, cfg, boxes, scores, labels) -> None:
+    def _false_positives(gt, points, rng, cfg, boxes, scores, labels, score_fn) -> None:
         count = rng.poisson(cfg.fp_per_frame)
         if count == 0:
             return
@@ -206,7 +269,12 @@ class SimulatedDetector:
                                     replace=False)]:
             label = int(rng.choice(3, p=cfg.fp_class_probs))
             size = np.array(cfg.classes[label].size_prior) * rng.uniform(0.85, 1.15, 3)
-            boxes.append(np.array([p[0], p[1], ground, *size, rng.uniform(-math.pi, math.pi)]))
-            scores.append(float(rng.beta(*cfg.fp_score_beta)))
+            box = np.array([p[0], p[1], ground, *size, rng.uniform(-math.pi, math.pi)])
+            boxes.append(box)
+            if cfg.fp_quality_beta is None:
+                scores.append(float(rng.beta(*cfg.fp_score_beta)))
+            else:
+                near = int(np.sum(np.hypot(high[:, 0] - p[0], high[:, 1] - p[1]) < 1.0))
+                scores.append(score_fn(rng.beta(*cfg.fp_quality_beta), near, rng))
             labels.append(label)
 

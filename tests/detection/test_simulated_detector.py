@@ -113,3 +113,59 @@ def test_results_reader_matches_by_name_path_and_sample(tmp_path):
     with pytest.raises(ValueError, match=r'results\[0\]: matches no frame'):
         detections_from_results([dict(sequence_name='x', frame_idx=9, pred_instances_3d=pred)],
                                 [seq])
+
+
+def clutter_sequence(tmp_path, n_frames=30):
+    """Ego driving along x at 1 m/frame past a static pole-like cluster at world (15, 6)."""
+    rng = np.random.default_rng(1)
+    pole = np.c_[rng.normal(15.0, 0.1, (60, 2)) * [1, 0] + [0, 6.0], rng.uniform(0.6, 2.5, 60)]
+    frames = []
+    for i in range(n_frames):
+        pose = yaw_pose(1.0 * i, 0.0, 0.0, 0.0)
+        ground = np.c_[rng.uniform(-30, 30, (400, 2)), np.full(400, 0.0)]
+        world = np.vstack([ground + [pose[0, 3], 0, 0], pole])
+        ego = world - pose[:3, 3]
+        pts = np.c_[ego, rng.uniform(0, 1, (len(ego), 2))].astype(np.float32)
+        gt = GTInstances(np.array([[-20.0, -10.0, 0.0, 4.5, 1.9, 1.6, 0.0]]), [0], ['far'], [50])
+        frames.append(FrameData(0.1 * i, pose, pts, gt, i))
+    return write_sequence(tmp_path, 'clutter', frames, {})
+
+
+def test_persistent_false_positives_stay_on_their_site(tmp_path):
+    from ctrl_plugin.detection import PRESETS, PersistentClutterConfig
+    from ctrl_plugin.geometry import ego_to_world_boxes
+    seq = clutter_sequence(tmp_path)
+    pc = PersistentClutterConfig(rate=3.0, stride=10, on_run=1e6, off_run=1.0,
+                                 class_probs=(0.0, 1.0, 0.0))
+    cfg = SimulatedDetectorConfig(fp_per_frame=0.0, duplicate_prob=0.0, persistent=pc,
+                                  fp_quality_beta=(2.0, 4.0))
+    dets = SimulatedDetector(config=cfg).detect_sequence(seq)
+    world = [ego_to_world_boxes(f.bboxes_3d[f.labels == 1], seq.poses[i])
+             for i, f in enumerate(dets.frames)]
+    fired = [w for w in world if len(w)]
+    assert len(fired) == len(seq)  # always on, the pole always visible: every frame
+    centres = np.concatenate(fired)[:, :2]
+    assert np.abs(centres - [15.0, 6.0]).max() < 0.8  # fitted to the pole's points
+    assert np.concatenate(fired)[:, 2].max() < 0.3  # bottom on the ground estimate
+    scores = np.concatenate([f.scores for f in dets.frames])
+    assert ((scores > 0) & (scores < 1)).all()
+    # v1 is unchanged: fresh FPs only, Beta scores
+    assert PRESETS['waymo_offline'].persistent is None
+    assert PRESETS['waymo_offline'].fp_quality_beta is None
+    assert PRESETS['waymo_offline_v2'].persistent is not None
+
+
+def test_site_chains_have_the_configured_run_lengths():
+    from ctrl_plugin.detection import PersistentClutterConfig
+    from ctrl_plugin.detection.persistent_clutter import initial_state, step_state
+    pc = PersistentClutterConfig(on_run=10.0, off_run=5.0)
+    rng = np.random.default_rng(0)
+    state = initial_state(2000, pc, rng)
+    assert abs(state.mean() - 10 / 15) < 0.05
+    history = [state]
+    for _ in range(300):
+        state = step_state(state, pc, rng)
+        history.append(state)
+    h = np.array(history)
+    switches_off = (h[:-1] & ~h[1:]).sum()
+    assert abs(h[:-1].sum() / switches_off - 10.0) < 1.0  # mean on-run ≈ 10 frames

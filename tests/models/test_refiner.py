@@ -90,10 +90,15 @@ def test_refiner_loss_backward_and_predict():
     model.eval()
     with torch.no_grad():
         results = model.predict(**model.data_preprocessor(track_batch(), False))
-    assert len(results) == 2 and results[0]['boxes'].shape == (12, 7)
-    assert results[1]['frames'].tolist() == list(range(12))
-    assert np.all((results[0]['scores'] > 0) & (results[0]['scores'] < 1))
-    np.testing.assert_allclose(results[0]['boxes_world'], results[0]['boxes'])
+    from mmdet3d.structures import Det3DDataSample, LiDARInstance3DBoxes
+    assert len(results) == 2 and all(isinstance(r, Det3DDataSample) for r in results)
+    inst = results[0].pred_instances_3d
+    assert isinstance(inst.bboxes_3d, LiDARInstance3DBoxes) and inst.bboxes_3d.tensor.shape == (
+        12, 7)
+    assert results[1].pred_instances_3d.frame_idx.tolist() == list(range(12))
+    assert inst.labels_3d.tolist() == [0] * 12 and results[0].track_id == '0'
+    assert bool(((inst.scores_3d > 0) & (inst.scores_3d < 1)).all())
+    np.testing.assert_allclose(inst.boxes_world, inst.bboxes_3d.tensor.numpy(), atol=1e-5)
 
 
 def test_loss_needs_targets():
@@ -137,8 +142,10 @@ def test_track_refined_alone_equals_track_inside_a_batch():
         batch = model.predict(**model.data_preprocessor(track_batch(shift=0.3, n_tracks=3),
                                                         False))
     assert len(batch) == 3
-    np.testing.assert_allclose(batch[0]['boxes'], alone[0]['boxes'], atol=1e-5)
-    np.testing.assert_allclose(batch[0]['scores'], alone[0]['scores'], atol=1e-5)
+    a, b = alone[0].pred_instances_3d, batch[0].pred_instances_3d
+    np.testing.assert_allclose(b.bboxes_3d.tensor.numpy(), a.bboxes_3d.tensor.numpy(),
+                               atol=1e-5)
+    np.testing.assert_allclose(b.scores_3d.numpy(), a.scores_3d.numpy(), atol=1e-5)
 
 
 def test_grouping_caps_pairs_with_a_batch_independent_seed():
@@ -181,4 +188,4 @@ def test_inference_needs_no_gt(tmp_path):
     batch = model.data_preprocessor(collate_tracks([ds[i] for i in range(len(ds))]), False)
     with torch.no_grad():
         (res,) = model.predict(**batch)
-    assert res['boxes_world'].shape == (6, 7) and res['sequence_name'] == 'nogt'
+    assert res.pred_instances_3d.boxes_world.shape == (6, 7) and res.sequence_name == 'nogt'

@@ -78,10 +78,10 @@ def test_refiner_with_track_context_trains_every_parameter():
     model.eval()
     with torch.no_grad():
         res = model.predict(**model.data_preprocessor(track_batch(), False))
-    assert res[0]['boxes'].shape == (12, 7)
+    boxes = res[0].pred_instances_3d.bboxes_3d.tensor.numpy()
+    assert boxes.shape == (12, 7)
     # the regression starts near the proposal
-    np.testing.assert_allclose(res[0]['boxes'], track_batch()['proposals'][:12].numpy(),
-                               atol=0.05)
+    np.testing.assert_allclose(boxes, track_batch()['proposals'][:12].numpy(), atol=0.05)
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason='needs a CUDA device')

@@ -5,10 +5,11 @@
 with ``num_lidar_pts`` = returns inside the box, as Waymo counts them). ``generate_split`` writes
 whole presets with a progress bar, skipping sequences already on disk (the cache).
 
-Presets (seeds of train and val are disjoint; val seeds are never used for tuning):
+Presets (the seeds of all splits are disjoint; val is for choosing, test is run once per
+finished change and reported, train seeds alone are used for tuning):
 
 * ``tiny``: 1 train + 1 val sequence × 20 frames, few agents — for tests (seconds).
-* ``bench``: 8 train + 4 val sequences × 200 frames — the benchmark.
+* ``bench``: 8 train + 4 val + 4 test sequences × 200 frames — the benchmark.
 """
 import math
 import os
@@ -47,7 +48,8 @@ PRESETS: Dict[str, SynthConfig] = {
                                           num_walls=4, num_blobs=8),
                         lidar=LidarConfig(azimuth_steps=1000),
                         splits={'train': [0], 'val': [1000]}),
-    'bench': SynthConfig(splits={'train': list(range(1, 9)), 'val': [1001, 1002, 1003, 1004]}),
+    'bench': SynthConfig(splits={'train': list(range(1, 9)), 'val': [1001, 1002, 1003, 1004],
+                                 'test': [2001, 2002, 2003, 2004]}),
 }
 
 
@@ -128,6 +130,29 @@ def generate_frames(seed: int, cfg: Optional[SynthConfig] = None) -> Iterator[Fr
         yield FrameData(i * cfg.world.dt, pose, sc.points, gt, i)
 
 
+def config_hash(cfg: SynthConfig) -> str:
+    """Short hash of everything that shapes a sequence (world, sensor, ranges; not the
+    split lists): a cached sequence with another hash is out of date."""
+    import hashlib
+    key = repr((cfg.world, cfg.lidar, cfg.gt_range, cfg.scene_range, cfg.ground_tile,
+                cfg.ground_step))
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+
+def sequence_up_to_date(path: str, cfg: SynthConfig) -> bool:
+    """Whether the sequence at ``path`` exists and was made with ``cfg``."""
+    return os.path.isfile(os.path.join(path, 'sequence.pkl')) and _cached(path,
+                                                                            config_hash(cfg))
+
+
+def _cached(path: str, want: str) -> bool:
+    from ..sequence_format import read_sequence
+    try:
+        return read_sequence(path).metainfo.get('synth_config_hash') == want
+    except (OSError, ValueError):
+        return False
+
+
 def sequence_name(seed: int) -> str:
     """Directory name of the sequence of ``seed``."""
     return f'synth_{seed:05d}'
@@ -138,14 +163,16 @@ def generate_split(out_root: str, preset: str = 'bench', splits: Optional[List[s
                    progress: bool = True, seeds: Optional[List[int]] = None
                    ) -> Dict[str, List[str]]:
     """Write a preset's splits to ``out_root/<preset>/<split>/<sequence>``; sequences already
-    there are kept (the cache) unless ``overwrite``; ``seeds`` restricts to those seeds.
-    Returns ``{split: [sequence dirs]}``."""
+    there are kept (the cache) unless ``overwrite`` or they were made with another
+    configuration (their ``synth_config_hash`` differs: regenerated, with a message);
+    ``seeds`` restricts to those seeds. Returns ``{split: [sequence dirs]}``."""
     if preset not in PRESETS:
         raise ValueError(f'unknown preset {preset!r}; choose from {sorted(PRESETS)}')
     cfg = PRESETS[preset]
     if num_frames is not None:
         cfg = replace(cfg, world=replace(cfg.world, num_frames=num_frames))
     out = {}
+    want = config_hash(cfg)
     for split in splits or list(cfg.splits):
         root = os.path.join(out_root, preset, split)
         existing = set(list_sequences(root)) if os.path.isdir(root) else set()
@@ -157,13 +184,16 @@ def generate_split(out_root: str, preset: str = 'bench', splits: Optional[List[s
             path = os.path.join(root, name)
             out[split].append(path)
             if name in existing and not overwrite:
-                continue
+                if _cached(path, want):
+                    continue
+                print(f'{preset}/{split}/{name}: made with another configuration, '
+                      'generating it again')
             frames = generate_frames(seed, cfg)
             if progress:
                 frames = _progress(frames, cfg.world.num_frames, f'{preset}/{split}/{name}')
             write_sequence(root, name, frames, dict(
                 classes=list(CLASSES), point_columns=POINT_COLUMNS, source='synthetic',
-                seed=seed, preset=preset))
+                seed=seed, preset=preset, synth_config_hash=want))
     return out
 
 

@@ -20,7 +20,7 @@ slope and low-frequency bumps (:meth:`World.ground_z`).
 """
 import math
 from dataclasses import dataclass, field
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -47,6 +47,11 @@ class WorldConfig:
         short_lived_fraction: share of agents that exist for only 10–40 frames.
         turning_fraction: share of moving cars that turn off the road.
         num_poles, num_walls, num_blobs: static clutter objects.
+        clutter_reflectivity: ``(lo, hi)``: each clutter object draws its reflectivity from
+            ``U(lo, hi)`` (a stream of its own, so the scenario is otherwise unchanged),
+            overlapping the agents' ``U(0.3, 0.9)`` so that intensity alone is no objectness
+            cue; ``None``: one constant per kind (pole 0.6, wall 0.25, vegetation 0.15; the
+            worlds before issue 11).
     """
 
     num_frames: int = 200
@@ -63,6 +68,7 @@ class WorldConfig:
     num_poles: int = 40
     num_walls: int = 14
     num_blobs: int = 30
+    clutter_reflectivity: Optional[Tuple[float, float]] = (0.1, 0.9)
 
 
 @dataclass
@@ -142,6 +148,11 @@ class World:
         self.statics: List[StaticObject] = []
         self._make_agents()
         self._make_clutter()
+        if c.clutter_reflectivity is not None:
+            lo, hi = c.clutter_reflectivity
+            own = np.random.default_rng([seed, 104729])
+            for obj in self.statics:
+                obj.reflectivity = float(own.uniform(lo, hi))
 
     # -- ground ---------------------------------------------------------------------------
     def ground_z(self, x, y):

@@ -9,9 +9,13 @@ from mmdet3d.registry import METRICS
 from mmengine.evaluator import BaseMetric
 from mmengine.logging import print_log
 
-from ...data import read_sequence
+from ...data import list_sequences, read_sequence
 from ...structures import Track, TrackSet
 from ..functional import CLASSES, evaluate_all, gt_eval_set, trackset_eval_set
+
+
+def _numpy(x) -> np.ndarray:
+    return x.detach().cpu().numpy() if hasattr(x, 'detach') else np.asarray(x)
 
 
 @METRICS.register_module()
@@ -21,8 +25,9 @@ class TrackRefineMetric(BaseMetric):
     Each prediction is one track (or a piece of one, with ``max_length``): refined boxes in
     the world frame (``boxes_world``), ``scores``, ``frames``, ``track_id``, ``label``,
     ``sequence_name``. Pieces of one track are merged; each sequence's tracks become a
-    :class:`~ctrl_plugin.structures.TrackSet` and are scored against the GT of that sequence,
-    read from ``seq_root`` (GT is only read here, never by the model).
+    :class:`~ctrl_plugin.structures.TrackSet` and is scored against the GT of **every**
+    sequence in ``seq_root`` (a sequence whose objects were all missed still counts; GT is
+    only read here, never by the model).
 
     Args:
         seq_root: directory of the GT sequences.
@@ -41,16 +46,21 @@ class TrackRefineMetric(BaseMetric):
         self.seq_root, self.classes = seq_root, tuple(classes)
         self.with_mot, self.out_dir = with_mot, out_dir
 
-    def process(self, data_batch, data_samples: Seq[dict]) -> None:
-        """Keep each refined track."""
+    def process(self, data_batch, data_samples: Seq) -> None:
+        """Keep each refined track: the refiner's per-track ``Det3DDataSample`` (or its
+        ``to_dict()``, as mmengine's Evaluator passes it)."""
         for res in data_samples:
-            if res.get('boxes_world') is None or not len(res['frames']):
+            if hasattr(res, 'to_dict'):
+                res = res.to_dict()
+            inst = res.get('pred_instances_3d') or {}
+            world = inst.get('boxes_world')
+            if world is None or not len(world):
                 continue
             self.results.append(dict(sequence_name=res['sequence_name'],
                                      track_id=str(res['track_id']), label=int(res['label']),
-                                     frames=np.asarray(res['frames']),
-                                     boxes_world=np.asarray(res['boxes_world']),
-                                     scores=np.asarray(res['scores'], np.float64)))
+                                     frames=_numpy(inst['frame_idx']).astype(np.int64),
+                                     boxes_world=np.asarray(world, np.float64),
+                                     scores=_numpy(inst['scores_3d']).astype(np.float64)))
 
     def compute_metrics(self, results: List[dict]) -> Dict[str, float]:
         """Merge pieces, build TrackSets, evaluate; logs the table."""
@@ -67,8 +77,10 @@ class TrackRefineMetric(BaseMetric):
                           key=lambda x: x[0])
             by_seq[seq].append(Track(tid, labels[(seq, tid)], [r[0] for r in rows],
                                      np.stack([r[1] for r in rows]), [r[2] for r in rows]))
-        sequences = [read_sequence(os.path.join(self.seq_root, name)) for name in sorted(by_seq)]
-        tracksets = [TrackSet(s.name, by_seq[s.name], len(s)) for s in sequences]
+        # every GT sequence of the split counts, also those without any refined track
+        names = sorted(set(list_sequences(self.seq_root)) | set(by_seq))
+        sequences = [read_sequence(os.path.join(self.seq_root, name)) for name in names]
+        tracksets = [TrackSet(s.name, by_seq.get(s.name, []), len(s)) for s in sequences]
         if self.out_dir:
             os.makedirs(self.out_dir, exist_ok=True)
             for ts in tracksets:

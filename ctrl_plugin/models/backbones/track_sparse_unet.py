@@ -47,6 +47,7 @@ class TrackSparseUNet(BaseModule):
         super().__init__(init_cfg=init_cfg)
         if len(decoder_channels) != len(encoder_channels):
             raise ValueError('decoder_channels needs one stage per encoder stage')
+        self.in_channels = int(in_channels)
         self.voxel_size = tuple(voxel_size)
         self.point_cloud_range = tuple(point_cloud_range)
         self.input_conv = _block(in_channels, base_channels, 'subm0')

@@ -6,6 +6,8 @@ import numpy as np
 import torch
 from mmdet3d.models.detectors import Base3DDetector
 from mmdet3d.registry import MODELS
+from mmdet3d.structures import Det3DDataSample, LiDARInstance3DBoxes
+from mmengine.structures import InstanceData
 
 from ...geometry import transform_boxes
 
@@ -23,11 +25,19 @@ class TrackRefiner(Base3DDetector):
         head: config of :class:`~ctrl_plugin.models.heads.TrackRefineHead` (its
             ``in_channels`` is set to the backbone's ``out_channels``).
         feature_columns: indices of the point columns fed to the backbone (default: all).
+            Track databases hold the sequence's point columns plus ``time_enc`` last:
+            synthetic ``x, y, z, intensity, ring, time_enc`` (6), Waymo ``x, y, z, intensity,
+            elongation, mask_index, time_enc`` (7: the Waymo configs take ``[0, 1, 2, 3, 4,
+            6]``).
+        tanh_columns: point columns squashed by ``tanh`` before they are fed (Waymo's
+            unbounded intensity and elongation, as FSD does); indices of the database
+            columns, applied before ``feature_columns`` picks.
         data_preprocessor: default ``TrackDataPreprocessor``.
     """
 
     def __init__(self, *, backbone: dict, head: dict,
                  feature_columns: Optional[Seq[int]] = None,
+                 tanh_columns: Optional[Seq[int]] = None,
                  data_preprocessor: Optional[dict] = None, init_cfg=None) -> None:
         cfg = data_preprocessor or dict(type='TrackDataPreprocessor')
         # built here from mmdet3d's registry: outside a Runner no default scope is set
@@ -37,11 +47,26 @@ class TrackRefiner(Base3DDetector):
         head = dict(head, in_channels=self.backbone.out_channels)
         self.head = MODELS.build(head)
         self.feature_columns = None if feature_columns is None else list(feature_columns)
+        self.tanh_columns = list(tanh_columns or [])
 
     def extract_feat(self, inputs: Dict[str, torch.Tensor]) -> torch.Tensor:
         """Per-point backbone features ``(ΣP, C)``."""
         pts = inputs['points']
-        feats = pts if self.feature_columns is None else pts[:, self.feature_columns]
+        width = getattr(self.backbone, 'in_channels', None)
+        cols = self.feature_columns
+        fed = pts.shape[1] if cols is None else len(cols)
+        if max((cols or []) + self.tanh_columns, default=-1) >= pts.shape[1] or (
+                width is not None and fed != width):
+            raise ValueError(
+                f'TrackRefiner: the points have {pts.shape[1]} columns; the model reads '
+                f'columns {cols if cols is not None else "all"} into a backbone with '
+                f'in_channels={width}. Set model.feature_columns (and the backbone\'s '
+                'in_channels) to match the track database\'s point_columns')
+        feats = pts
+        if self.tanh_columns:
+            feats = pts.clone()
+            feats[:, self.tanh_columns] = torch.tanh(feats[:, self.tanh_columns])
+        feats = feats if cols is None else feats[:, cols]
         batch_size = int(inputs['point_offset'].numel() - 1)
         return self.backbone(pts[:, :3], feats, inputs['point_batch'], batch_size)
 
@@ -62,10 +87,16 @@ class TrackRefiner(Base3DDetector):
         return self.head.loss(out, inputs['proposals'], inputs['cls_target'],
                               inputs['reg_target'], inputs['assigned_gt'])
 
-    def predict(self, inputs: Dict[str, torch.Tensor], data_samples=None) -> List[dict]:
-        """Per track: refined ``boxes`` (reference pose) and ``boxes_world``, ``scores``,
-        ``frames``, ``track_id``, ``label``, ``sequence_name`` (numpy).
+    def predict(self, inputs: Dict[str, torch.Tensor],
+                data_samples=None) -> List[Det3DDataSample]:
+        """One ``Det3DDataSample`` per track of the batch.
 
+        ``pred_instances_3d`` holds one row per proposal: ``bboxes_3d``
+        (:class:`LiDARInstance3DBoxes`, refined, in the track's **reference pose**,
+        ``(x, y, z_bottom, l, w, h, yaw)``), ``scores_3d``, ``labels_3d``, ``frame_idx`` (int64
+        tensor) and, when the track's ``ref_pose`` is known, ``boxes_world`` (numpy float64
+        ``(F, 7)``, world frame). The metainfo carries ``track_id``, ``label``,
+        ``sequence_name`` and ``ref_pose``. mmdet3d's ``DumpResults`` pickles these samples;
         ``TrackRefineMetric(out_dir=...)`` gathers them into one TrackSet per sequence, and
         :func:`~ctrl_plugin.structures.trackset_to_det3d_samples` turns a TrackSet into one
         ``Det3DDataSample`` per frame (boxes back in each frame's ego frame)."""
@@ -76,11 +107,22 @@ class TrackRefiner(Base3DDetector):
         results = []
         for b, meta in enumerate(data_samples or [{}] * (len(offsets) - 1)):
             s, e = offsets[b], offsets[b + 1]
-            bx = boxes[s:e].detach().cpu().numpy().astype(np.float64)
-            res = dict(boxes=bx, scores=scores[s:e].detach().cpu().numpy(),
-                       frames=frames[s:e].cpu().numpy(), track_id=meta.get('track_id'),
-                       label=meta.get('label'), sequence_name=meta.get('sequence_name'))
-            if 'ref_pose' in meta and len(bx):
-                res['boxes_world'] = transform_boxes(bx, np.asarray(meta['ref_pose']))
-            results.append(res)
+            bx = boxes[s:e].detach().cpu().to(torch.float64)
+            label = meta.get('label')
+            inst = InstanceData()
+            inst.bboxes_3d = LiDARInstance3DBoxes(bx.float(), box_dim=7, origin=(0.5, 0.5, 0.0))
+            inst.scores_3d = scores[s:e].detach().cpu()
+            inst.labels_3d = torch.full((e - s,), -1 if label is None else int(label),
+                                        dtype=torch.int64)
+            inst.frame_idx = frames[s:e].cpu().long()
+            metainfo = dict(track_id=meta.get('track_id'), label=label,
+                            sequence_name=meta.get('sequence_name'))
+            if 'ref_pose' in meta:
+                pose = np.asarray(meta['ref_pose'], np.float64)
+                metainfo['ref_pose'] = pose
+                inst.boxes_world = (transform_boxes(bx.numpy(), pose) if e > s
+                                    else np.zeros((0, 7)))
+            sample = Det3DDataSample(metainfo=metainfo)
+            sample.pred_instances_3d = inst
+            results.append(sample)
         return results

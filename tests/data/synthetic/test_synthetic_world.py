@@ -82,5 +82,8 @@ def test_generate_split_caches(tmp_path):
 
 
 def test_presets_have_disjoint_seeds():
-    for cfg in PRESETS.values():
-        assert not set(cfg.splits['train']) & set(cfg.splits['val'])
+    import itertools
+    for name, cfg in PRESETS.items():
+        for (a, sa), (b, sb) in itertools.combinations(cfg.splits.items(), 2):
+            assert not set(sa) & set(sb), f'{name}: splits {a} and {b} share seeds'
+    assert {'train', 'val', 'test'} <= set(PRESETS['bench'].splits)

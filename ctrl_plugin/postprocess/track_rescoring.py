@@ -1,0 +1,153 @@
+"""Points-free rescoring baseline: a classifier on track-level features gives every box of a
+track the track's new score (no points, no boxes changed).
+
+It answers "why train a network on points?" for the scores: whatever the refiner's score
+gains over this baseline comes from the points (or from its box refinement), not from
+knowing how a track was observed.
+
+Features of a track (:func:`track_features`, ``D = len(FEATURES)``), world frame:
+observed count, observed fraction, length (boxes), log length, mean / max / min / std of the
+scores of the observed boxes (all boxes when none is observed), mean score of all boxes,
+median ``l, w, h`` of the observed boxes and the std of each, median speed between
+consecutive observed boxes (m/frame), the largest observed-box gap (frames).
+
+Label of a training track (:func:`track_labels`): 1 when at least half of its observed boxes
+have 3D IoU ≥ ``iou`` (default 0.3: "is a real object") with a GT box of its class in
+their frame, else 0. One scikit-learn ``HistGradientBoostingClassifier`` per class (a
+class with only one label value in training keeps a constant score = that label's rate).
+
+New score of a box: ``p(track) · score`` (``combine='product'``, the default) or
+``p(track)`` (``combine='track'``). The default was chosen on bench val (detector v2):
+``'track'`` also gives the extrapolated boxes of a track its full score, and vehicle L2 APH
+falls to 39.7 % (tracks: 76.0 %), while ``'product'`` gives 78.8 %.
+"""
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List
+from typing import Sequence as Seq
+
+import numpy as np
+
+from ..geometry import ego_to_world_boxes, iou_3d
+from ..structures import Sequence, Track, TrackSet, TrackSource
+
+FEATURES = ('observed', 'observed_frac', 'length', 'log_length', 'score_mean', 'score_max',
+            'score_min', 'score_std', 'score_all_mean', 'l', 'w', 'h', 'l_std', 'w_std',
+            'h_std', 'speed', 'max_gap')
+COMBINE = ('track', 'product')
+
+
+def track_features(track: Track) -> np.ndarray:
+    """``(D,)`` float64 features of one track (see module doc)."""
+    obs = track.source == TrackSource.OBSERVED
+    ref = obs if obs.any() else np.ones(len(track), bool)
+    s = track.scores[ref]
+    b = track.boxes_world[ref]
+    frames = track.frame_idx[ref]
+    if len(b) > 1:
+        step = np.hypot(*np.diff(b[:, :2], axis=0).T) / np.maximum(np.diff(frames), 1)
+        speed, gap = float(np.median(step)), float(np.diff(frames).max())
+    else:
+        speed, gap = 0.0, 0.0
+    n = len(track)
+    return np.array([obs.sum(), obs.mean(), n, math.log1p(n), s.mean(), s.max(), s.min(),
+                     s.std(), track.scores.mean(), *np.median(b[:, 3:6], axis=0),
+                     *b[:, 3:6].std(axis=0), speed, gap], np.float64)
+
+
+def track_labels(trackset: TrackSet, sequence: Sequence, iou: float = 0.3) -> np.ndarray:
+    """``(T,)`` int64 training labels of the tracks of one sequence (see module doc)."""
+    gt_world = [ego_to_world_boxes(f.gt.bboxes_3d, f.ego2world) if f.gt is not None
+                else np.zeros((0, 7)) for f in sequence.frames]
+    gt_labels = [f.gt.labels if f.gt is not None else np.zeros(0, np.int64)
+                 for f in sequence.frames]
+    out = np.zeros(len(trackset), np.int64)
+    for k, track in enumerate(trackset):
+        obs = np.flatnonzero(track.source == TrackSource.OBSERVED)
+        if obs.size == 0:
+            continue
+        hits = 0
+        for i in obs:
+            f = int(track.frame_idx[i])
+            g = gt_world[f][gt_labels[f] == track.label]
+            hits += bool(len(g)) and float(iou_3d(track.boxes_world[i:i + 1], g).max()) >= iou
+        out[k] = int(hits >= 0.5 * obs.size)
+    return out
+
+
+@dataclass
+class TrackRescorer:
+    """Per-class classifiers of track-level features (see module doc).
+
+    Args:
+        combine: ``'track'`` (box score = p(track)) or ``'product'`` (p(track) · score).
+        max_iter: boosting iterations of each classifier.
+        seed: random state of the classifiers.
+    """
+
+    combine: str = 'product'
+    max_iter: int = 200
+    seed: int = 0
+    models: Dict[int, object] = field(default_factory=dict)
+    constant: Dict[int, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.combine not in COMBINE:
+            raise ValueError(f'TrackRescorer: combine must be one of {COMBINE}, got '
+                             f'{self.combine!r}')
+
+    def fit(self, tracksets: Seq[TrackSet], labels: Seq[np.ndarray]) -> 'TrackRescorer':
+        """Train on tracks with their :func:`track_labels` (same order)."""
+        from sklearn.ensemble import HistGradientBoostingClassifier
+        if len(tracksets) != len(labels):
+            raise ValueError(f'TrackRescorer.fit: {len(tracksets)} tracksets, '
+                             f'{len(labels)} label arrays')
+        feats, cls, y = [], [], []
+        for ts, lab in zip(tracksets, labels):
+            if len(lab) != len(ts):
+                raise ValueError(f'TrackRescorer.fit: {ts.sequence_name}: {len(ts)} tracks, '
+                                 f'{len(lab)} labels')
+            for t, v in zip(ts, lab):
+                feats.append(track_features(t))
+                cls.append(t.label)
+                y.append(v)
+        if not feats:
+            raise ValueError('TrackRescorer.fit: no tracks to train on')
+        feats, cls, y = np.stack(feats), np.asarray(cls), np.asarray(y)
+        for c in np.unique(cls):
+            sel = cls == c
+            if len(np.unique(y[sel])) < 2:
+                self.constant[int(c)] = float(y[sel].mean())
+                continue
+            model = HistGradientBoostingClassifier(max_iter=self.max_iter,
+                                                   random_state=self.seed)
+            self.models[int(c)] = model.fit(feats[sel], y[sel])
+        return self
+
+    def track_scores(self, trackset: TrackSet) -> np.ndarray:
+        """``(T,)`` p(track is a real object) of every track."""
+        out = np.zeros(len(trackset))
+        if not len(trackset):
+            return out
+        feats = np.stack([track_features(t) for t in trackset])
+        cls = np.array([t.label for t in trackset])
+        for c in np.unique(cls):
+            sel = cls == c
+            if int(c) in self.models:
+                out[sel] = self.models[int(c)].predict_proba(feats[sel])[:, 1]
+            else:  # a class never seen in training: keep the observed-score mean
+                out[sel] = self.constant.get(int(c), np.nan)
+                if np.isnan(out[sel]).any():
+                    out[sel] = feats[sel, FEATURES.index('score_mean')]
+        return out
+
+    def rescore(self, trackset: TrackSet) -> TrackSet:
+        """A copy of ``trackset`` with the new scores (boxes, frames, sources unchanged)."""
+        p = self.track_scores(trackset)
+        tracks: List[Track] = []
+        for t, pt in zip(trackset, p):
+            scores = np.full(len(t), pt) if self.combine == 'track' else pt * t.scores
+            tracks.append(Track(t.track_id, t.label, t.frame_idx, t.boxes_world,
+                                np.clip(scores, 0.0, 1.0), t.source))
+        return TrackSet(trackset.sequence_name, tracks, trackset.num_frames,
+                        dict(trackset.metainfo, rescoring=self.combine))

@@ -1,0 +1,80 @@
+"""Points-free rescoring baseline: fit on the train split's tracks, apply to TrackSets.
+
+Examples::
+
+    python tools/rescore_tracks.py fit work_dirs/main/tracks/train \
+        --seq-root data/synthetic/bench/train --model work_dirs/main/rescorer.pkl
+    python tools/rescore_tracks.py apply work_dirs/main/tracks/val \
+        --model work_dirs/main/rescorer.pkl --out work_dirs/main/rescored/val
+
+``fit`` labels each training track from the GT of its sequence
+(:func:`~ctrl_plugin.postprocess.track_labels`) and trains one classifier per class on
+track-level features (:mod:`ctrl_plugin.postprocess.track_rescoring`); ``apply`` needs no
+GT. The model file is a pickle: load only files you wrote yourself.
+"""
+import argparse
+import os
+import pickle
+import sys
+
+from ctrl_plugin.data import read_sequence
+from ctrl_plugin.postprocess import TrackRescorer, track_labels
+from ctrl_plugin.structures import TrackSet
+from ctrl_plugin.utils.io import atomic_write
+
+
+def _tracksets(folder: str):
+    if not os.path.isdir(folder):
+        raise SystemExit(f'{folder}: no such directory of TrackSets')
+    names = sorted(f for f in os.listdir(folder) if f.endswith('.npz'))
+    if not names:
+        raise SystemExit(f'{folder}: no TrackSet files')
+    return [(n, TrackSet.load(os.path.join(folder, n))) for n in names]
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='cmd', required=True)
+    fit = sub.add_parser('fit', help='train on tracks with GT')
+    fit.add_argument('tracks', help='directory of <sequence>.npz TrackSets (train split)')
+    fit.add_argument('--seq-root', required=True, help='their GT sequences')
+    fit.add_argument('--model', required=True, help='output model file (.pkl)')
+    fit.add_argument('--combine', default='product', choices=('track', 'product'),
+                     help='box score = p(track) · score (product, chosen on val) or p(track)')
+    fit.add_argument('--iou', type=float, default=0.3, help='IoU of a real-object track')
+    apply = sub.add_parser('apply', help='rescore TrackSets (no GT needed)')
+    apply.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
+    apply.add_argument('--model', required=True)
+    apply.add_argument('--out', required=True)
+    args = parser.parse_args(argv)
+    if args.cmd == 'fit':
+        if not 0.0 < args.iou <= 1.0:
+            raise SystemExit(f'--iou must be in (0, 1], got {args.iou}')
+        sets, labels = [], []
+        for _, ts in _tracksets(args.tracks):
+            seq = read_sequence(os.path.join(args.seq_root, ts.sequence_name))
+            sets.append(ts)
+            labels.append(track_labels(ts, seq, args.iou))
+        model = TrackRescorer(combine=args.combine).fit(sets, labels)
+        os.makedirs(os.path.dirname(os.path.abspath(args.model)), exist_ok=True)
+        with atomic_write(args.model, 'wb') as fh:
+            pickle.dump(model, fh)
+        n = sum(len(lab) for lab in labels)
+        pos = sum(int(lab.sum()) for lab in labels)
+        print(f'rescorer: {n} training tracks ({pos} real objects) -> {args.model}')
+        return 0
+    with open(args.model, 'rb') as fh:
+        model = pickle.load(fh)
+    if not isinstance(model, TrackRescorer):
+        raise SystemExit(f'{args.model}: not a TrackRescorer model')
+    os.makedirs(args.out, exist_ok=True)
+    sets = _tracksets(args.tracks)
+    for name, ts in sets:
+        model.rescore(ts).save(os.path.join(args.out, name))
+    print(f'rescored {len(sets)} TrackSet(s) into {args.out} ({model.combine})')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -27,6 +27,7 @@ Exits 1 when a target is missed.
 """
 import argparse
 import json
+import math
 import resource
 import sys
 import time
@@ -53,23 +54,28 @@ def quality(args) -> bool:
         with open(path) as fh:
             metrics[name] = json.load(fh)
     print(stage_table(list(metrics.items()), reference='tracks'))
-    r, t = metrics['refined'], metrics['tracks']
+    def val(stage: str, key: str) -> float:
+        v = metrics[stage].get(key)
+        return float('nan') if v is None else float(v)
+
     base = [n for n, _ in stages if n not in ('tracks', 'refined')]
-    ok = True
-    gain = 100 * (r['Car/L2_3D_APH'] - t['Car/L2_3D_APH'])
-    ok &= gain >= QUALITY_GAIN
+    gain = 100 * (val('refined', 'Car/L2_3D_APH') - val('tracks', 'Car/L2_3D_APH'))
+    ok = gain >= QUALITY_GAIN
     print(f'target: Car L2 APH ≥ tracks + {QUALITY_GAIN:.0f} -> {gain:+.2f} '
-          f'({"yes" if gain >= QUALITY_GAIN else "NO"})')
+          f'({"yes" if ok else "NO"})')
     for cls in CLASSES if base else ():
-        best = max(base, key=lambda n: metrics[n][f'{cls}/L2_3D_APH'])
-        margin = 100 * (r[f'{cls}/L2_3D_APH'] - metrics[best][f'{cls}/L2_3D_APH'])
-        strict = max(metrics[n][f'{cls}/L2_3D_AP_strict'] for n in base)
-        s_ok = r[f'{cls}/L2_3D_AP_strict'] >= strict
-        m_ok = margin >= BASELINE_MARGIN
-        ok &= s_ok and m_ok
+        if math.isnan(val('tracks', f'{cls}/L2_3D_APH')):
+            print(f'target: {cls}: no GT, not scored')
+            continue
+        best = max(base, key=lambda n: val(n, f'{cls}/L2_3D_APH'))
+        margin = 100 * (val('refined', f'{cls}/L2_3D_APH') - val(best, f'{cls}/L2_3D_APH'))
+        strict = max(val(n, f'{cls}/L2_3D_AP_strict') for n in base)
+        refined_strict = val('refined', f'{cls}/L2_3D_AP_strict')
+        s_ok, m_ok = refined_strict >= strict, margin >= BASELINE_MARGIN
+        ok = ok and s_ok and m_ok
         print(f'target: {cls} L2 APH ≥ best baseline ({best}) + {BASELINE_MARGIN:.0f} -> '
               f'{margin:+.2f} ({"yes" if m_ok else "NO"}); strict L2 AP '
-              f'{100 * r[f"{cls}/L2_3D_AP_strict"]:.2f} vs best baseline {100 * strict:.2f} '
+              f'{100 * refined_strict:.2f} vs best baseline {100 * strict:.2f} '
               f'({"yes" if s_ok else "NO"})')
     return bool(ok)
 

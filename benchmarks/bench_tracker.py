@@ -121,7 +121,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument('--quality', action='store_true')
     parser.add_argument('--gt', default='data/synthetic/bench/val')
-    parser.add_argument('--dets', default='work_dirs/main/dets/val')
+    parser.add_argument('--dets', default='work_dirs/main/waymo_offline_v2_tracks/dets/val')
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     ok = speed_table()

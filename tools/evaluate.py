@@ -24,6 +24,7 @@ from ctrl_plugin.evaluation.functional import (
     evaluate_all,
     export_npz,
     gt_eval_set,
+    json_safe,
     trackset_eval_set,
 )
 from ctrl_plugin.structures import SequenceDetections, TrackSet
@@ -37,6 +38,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--json', help='write every number to this JSON file')
     parser.add_argument('--dump-npz', help='write gt.npz and pred.npz (interchange) here')
     parser.add_argument('--title', default='', help='table title')
+    parser.add_argument('--aph-recall', default='plain', choices=('plain', 'heading'),
+                        help='APH recall: plain TP/(TP+FN) as the official op (default) or '
+                        'heading-weighted (this project before issue 10)')
+    parser.add_argument('--mot-rules', default='waymo', choices=('waymo', 'motmetrics'),
+                        help="MOT mismatch rule and reporting: the official op's (default) "
+                        "or py-motmetrics'")
     return parser.parse_args(argv)
 
 
@@ -70,13 +77,14 @@ def main(argv=None) -> int:
     gt = gt_eval_set(sequences)
     pred = (trackset_eval_set(sequences, items) if kind == 'tracks'
             else detections_eval_set(sequences, items))
-    report = evaluate_all(gt, pred, with_mot=kind == 'tracks')
+    report = evaluate_all(gt, pred, with_mot=kind == 'tracks', aph_recall=args.aph_recall,
+                          mot_rules=args.mot_rules)
     title = args.title or f'{kind} of {args.pred} vs {args.gt} ({len(sequences)} sequences)'
     print(report.table(title))
     if args.json:
         os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
         with open(args.json, 'w') as fh:
-            json.dump(report.flat(), fh, indent=1)
+            json.dump(json_safe(report.flat()), fh, indent=1, allow_nan=False)
     if args.dump_npz:
         export_npz(gt, os.path.join(args.dump_npz, 'gt.npz'))
         export_npz(pred, os.path.join(args.dump_npz, 'pred.npz'))

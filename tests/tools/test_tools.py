@@ -65,6 +65,13 @@ def test_synth_simulate_evaluate_chain(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'L2 APH' in out and 'Car' in out
     import json
-    flat = json.load(open(tmp_path / 'e.json'))
+
+    def no_nan(token):
+        raise AssertionError(f'invalid JSON token {token}')
+    flat = json.loads((tmp_path / 'e.json').read_text(), parse_constant=no_nan)
     assert 0.0 <= flat['Car/L1_3D_AP'] <= 1.0
+    # the synthetic sequence of 4 frames has no cyclist: null, not a bare NaN token
+    assert all(v is None or isinstance(v, float) for v in flat.values())
+    assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--aph-recall',
+                    'heading']) == 0
     assert (tmp_path / 'npz' / 'gt.npz').is_file() and (tmp_path / 'npz' / 'pred.npz').is_file()

@@ -58,11 +58,12 @@ def check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path):
         return rc, buf.getvalue()
 
     # the same file as tracker, baseline and refined output: a gain of 0 misses the +6
-    # target and the +2 margin over the best baseline, for every class
+    # target and the +2 margin over the best baseline (the smoke data holds only cars)
     rc, out = run(bench.main, ['quality', '--tracks', js, '--refined', js, '--baseline',
                                f'smoothing={js}'])
     assert rc == 1 and '+0.00 (NO)' in out
-    assert 'Cyclist L2 APH ≥ best baseline (smoothing) + 2 -> +0.00 (NO)' in out
+    assert 'Car L2 APH ≥ best baseline (smoothing) + 2 -> +0.00 (NO)' in out
+    assert 'Cyclist: no GT, not scored' in out
     rc, out = run(bench.main, ['speed', config, str(ckpt), '--manifest', str(manifest),
                                '--threads', '1', '--train-iters', '1'])
     assert rc == 0, out

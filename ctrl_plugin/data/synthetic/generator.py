@@ -10,6 +10,8 @@ finished change and reported, train seeds alone are used for tuning):
 
 * ``tiny``: 1 train + 1 val sequence × 20 frames, few agents — for tests (seconds).
 * ``bench``: 8 train + 4 val + 4 test sequences × 200 frames — the benchmark.
+* ``bench_v1``: ``bench`` with the world before issue 11 (clutter reflectivity one constant
+  per kind: intensity alone told clutter from agents), to reproduce the v1 numbers.
 """
 import math
 import os
@@ -42,14 +44,18 @@ class SynthConfig:
     splits: Dict[str, List[int]] = field(default_factory=dict)
 
 
+BENCH_SPLITS = {'train': list(range(1, 9)), 'val': [1001, 1002, 1003, 1004],
+                'test': [2001, 2002, 2003, 2004]}
 PRESETS: Dict[str, SynthConfig] = {
     'tiny': SynthConfig(world=WorldConfig(num_frames=20, num_moving_cars=8, num_parked_cars=6,
                                           num_pedestrians=6, num_cyclists=3, num_poles=10,
                                           num_walls=4, num_blobs=8),
                         lidar=LidarConfig(azimuth_steps=1000),
                         splits={'train': [0], 'val': [1000]}),
-    'bench': SynthConfig(splits={'train': list(range(1, 9)), 'val': [1001, 1002, 1003, 1004],
-                                 'test': [2001, 2002, 2003, 2004]}),
+    'bench': SynthConfig(splits=dict(BENCH_SPLITS)),
+    # the world before issue 11 (clutter reflectivity one constant per kind), same seeds
+    'bench_v1': SynthConfig(world=WorldConfig(clutter_reflectivity=None),
+                            splits=dict(BENCH_SPLITS)),
 }
 
 

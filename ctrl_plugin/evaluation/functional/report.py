@@ -38,7 +38,8 @@ class EvaluationReport:
     classes: Seq[str] = field(default_factory=lambda: CLASSES)
 
     def flat(self) -> Dict[str, float]:
-        """``{'Car/L2_3D_APH': …, …}``: every number, keyed ``class/metric``."""
+        """``{'Car/L2_3D_APH': …, …}``: every number, keyed ``class/metric`` (NaN where a
+        class has no GT; :func:`json_safe` turns those into ``None`` for JSON)."""
         out = {}
         for c in self.classes:
             for lv in (1, 2):
@@ -85,19 +86,33 @@ class EvaluationReport:
 
 
 def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
-                 with_mot: Optional[bool] = None) -> EvaluationReport:
+                 with_mot: Optional[bool] = None, aph_recall: str = 'plain',
+                 mot_rules: str = 'waymo') -> EvaluationReport:
     """Detection (3D, strict 3D, BEV), inspection and — when ``pred`` has track ids
-    (``with_mot=None``: all ``≥ 0``) — MOT metrics."""
+    (``with_mot=None``: all ``≥ 0``) — MOT metrics.
+
+    ``aph_recall`` and ``mot_rules`` default to the official semantics (see
+    :func:`~.detection.evaluate_detection` and :func:`~.mot.evaluate_mot`); the other values
+    reproduce numbers printed before issue 10."""
     if with_mot is None:
         with_mot = len(pred) > 0 and bool((pred.track_ids >= 0).all())
     pairs = {label: class_pairs(gt, pred, label) for label in range(len(classes))}
     return EvaluationReport(
-        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes, pairs=pairs),
-        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes, pairs=pairs),
-        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes, pairs=pairs),
+        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes, pairs=pairs,
+                                  aph_recall=aph_recall),
+        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes, pairs=pairs,
+                                         aph_recall=aph_recall),
+        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes, pairs=pairs,
+                                   aph_recall=aph_recall),
         inspection=evaluate_inspection(gt, pred, classes, pairs=pairs),
-        mot=evaluate_mot(gt, pred, classes=classes, pairs=pairs) if with_mot else None,
+        mot=evaluate_mot(gt, pred, classes=classes, pairs=pairs, rules=mot_rules)
+        if with_mot else None,
         classes=tuple(classes))
+
+
+def json_safe(flat: Dict[str, float]) -> Dict[str, Optional[float]]:
+    """``flat`` with NaN / inf replaced by ``None`` (valid JSON: ``null``)."""
+    return {k: (float(v) if np.isfinite(v) else None) for k, v in flat.items()}
 
 
 #: columns of :func:`stage_table`: (header, flat metric key without the class prefix)
@@ -126,6 +141,7 @@ def stage_table(stages: Seq, reference: Optional[str] = None, title: str = '',
             row = f'{cls:<12}{name:<{width}}'
             for _, key in STAGE_COLUMNS:
                 v = metrics.get(f'{cls}/{key}')
+                v = None if v is None or not np.isfinite(v) else v
                 scale = 1.0 if key.endswith('_%') else 100.0
                 row += f'{"n/a":>10}' if v is None else f'{scale * v:>10.2f}'
             if ref is not None:

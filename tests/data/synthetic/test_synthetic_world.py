@@ -87,3 +87,30 @@ def test_presets_have_disjoint_seeds():
         for (a, sa), (b, sb) in itertools.combinations(cfg.splits.items(), 2):
             assert not set(sa) & set(sb), f'{name}: splits {a} and {b} share seeds'
     assert {'train', 'val', 'test'} <= set(PRESETS['bench'].splits)
+
+
+def test_cache_is_invalidated_by_another_configuration(tmp_path, capsys):
+    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.data.synthetic import config_hash, generate_split
+    out = generate_split(str(tmp_path), 'tiny', ['val'], num_frames=2, progress=False)
+    path = out['val'][0]
+    assert len(read_sequence(path)) == 2
+    generate_split(str(tmp_path), 'tiny', ['val'], num_frames=2, progress=False)  # cached
+    assert 'another configuration' not in capsys.readouterr().out
+    generate_split(str(tmp_path), 'tiny', ['val'], num_frames=3, progress=False)
+    assert 'another configuration' in capsys.readouterr().out
+    assert len(read_sequence(path)) == 3
+    assert config_hash(PRESETS['bench']) != config_hash(PRESETS['bench_v1'])
+    assert PRESETS['bench_v1'].world.clutter_reflectivity is None
+    assert PRESETS['bench_v1'].splits == PRESETS['bench'].splits
+
+
+def test_clutter_reflectivity_is_drawn_per_object_without_changing_the_scene():
+    from dataclasses import replace
+    from ctrl_plugin.data.synthetic import World
+    cfg = PRESETS['tiny'].world
+    new, old = World(5, cfg), World(5, replace(cfg, clutter_reflectivity=None))
+    assert [(o.x, o.y) for o in new.statics] == [(o.x, o.y) for o in old.statics]
+    assert len({o.reflectivity for o in old.statics}) <= 3  # one constant per kind
+    refl = np.array([o.reflectivity for o in new.statics])
+    assert len(np.unique(refl)) == len(refl) and refl.min() >= 0.1 and refl.max() <= 0.9

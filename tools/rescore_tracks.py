@@ -10,7 +10,15 @@ Examples::
 ``fit`` labels each training track from the GT of its sequence
 (:func:`~ctrl_plugin.postprocess.track_labels`) and trains one classifier per class on
 track-level features (:mod:`ctrl_plugin.postprocess.track_rescoring`); ``apply`` needs no
-GT. The model file is a pickle: load only files you wrote yourself.
+GT. ``crossfit`` rescores the training tracks themselves without scoring a track with a
+model that saw it: the sequences are split into ``--folds`` groups, each rescored by a model
+fitted on the others (for refiner proposals whose scores must look like those of unseen
+data)::
+
+    python tools/rescore_tracks.py crossfit work_dirs/main/tracks/train \
+        --seq-root data/synthetic/bench/train --out work_dirs/main/rescored/train
+
+The model file is a pickle: load only files you wrote yourself.
 """
 import argparse
 import os
@@ -32,6 +40,27 @@ def _tracksets(folder: str):
     return [(n, TrackSet.load(os.path.join(folder, n))) for n in names]
 
 
+def crossfit(args) -> int:
+    """``crossfit``: each fold of sequences rescored by a model fitted on the other folds."""
+    sets = _tracksets(args.tracks)
+    if not 2 <= args.folds <= len(sets):
+        raise SystemExit(f'--folds must be in [2, {len(sets)}] (the number of sequences), '
+                         f'got {args.folds}')
+    labels = [track_labels(ts, read_sequence(os.path.join(args.seq_root, ts.sequence_name)),
+                           args.iou) for _, ts in sets]
+    os.makedirs(args.out, exist_ok=True)
+    for fold in range(args.folds):
+        held = [k for k in range(len(sets)) if k % args.folds == fold]
+        rest = [k for k in range(len(sets)) if k % args.folds != fold]
+        model = TrackRescorer(combine=args.combine).fit([sets[k][1] for k in rest],
+                                                        [labels[k] for k in rest])
+        for k in held:
+            model.rescore(sets[k][1]).save(os.path.join(args.out, sets[k][0]))
+    print(f'cross-fitted rescoring of {len(sets)} TrackSet(s) ({args.folds} folds) into '
+          f'{args.out}')
+    return 0
+
+
 def main(argv=None) -> int:
     """Entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
@@ -43,11 +72,20 @@ def main(argv=None) -> int:
     fit.add_argument('--combine', default='product', choices=('track', 'product'),
                      help='box score = p(track) · score (product, chosen on val) or p(track)')
     fit.add_argument('--iou', type=float, default=0.3, help='IoU of a real-object track')
+    cross = sub.add_parser('crossfit', help='rescore training tracks by cross-fitting')
+    cross.add_argument('tracks')
+    cross.add_argument('--seq-root', required=True)
+    cross.add_argument('--out', required=True)
+    cross.add_argument('--folds', type=int, default=2)
+    cross.add_argument('--combine', default='product', choices=('track', 'product'))
+    cross.add_argument('--iou', type=float, default=0.3)
     apply = sub.add_parser('apply', help='rescore TrackSets (no GT needed)')
     apply.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
     apply.add_argument('--model', required=True)
     apply.add_argument('--out', required=True)
     args = parser.parse_args(argv)
+    if args.cmd == 'crossfit':
+        return crossfit(args)
     if args.cmd == 'fit':
         if not 0.0 < args.iou <= 1.0:
             raise SystemExit(f'--iou must be in (0, 1], got {args.iou}')

@@ -5,16 +5,21 @@
 #      and a pass through the mmdet3d dataset pipeline;
 #   2. the synthetic benchmark: generate (or reuse) the `bench` preset (train / val / test);
 #   3. per split: simulated base detections (DETECTOR preset, default waymo_offline_v2),
-#      bidirectional immortal tracking and track databases; val and test are scored;
+#      bidirectional immortal tracking, the points-free baselines (temporal smoothing; the
+#      rescoring classifier fitted on the train split's tracks; smoothing of the rescored
+#      tracks) and the track databases of the refiner's proposals; val and test are scored;
 #   4. train the track-centric refiner on the train split (configs/synthetic/
 #      ctrl_refiner_synthetic.py; reused when its final checkpoint exists, REFINER_RETRAIN=1
-#      trains again) and the points-free rescoring baseline on the train split's tracks;
-#   5. per evaluation split (val, then test): refine, the baselines (temporal smoothing,
-#      rescoring, smoothing + rescoring), one all-stages table, the refiner's quality targets;
+#      trains again);
+#   5. per evaluation split (val, then test): refine, one all-stages table, the refiner's
+#      quality targets;
 #   6. the refiner's speed benchmark.
-# Val is for choosing; test is reported. DETECTOR=waymo_offline reproduces the v1 detector;
-# PROPOSALS=smoothed builds the track databases (the refiner's proposals) from the temporally
-# smoothed tracks instead of the raw tracker output (PROPOSALS=tracks).
+# Val is for choosing; test is reported. BENCH=bench_v1 DETECTOR=waymo_offline reproduces the
+# v1 world and detector (WORK=work_dirs/main/waymo_offline_tracks);
+# PROPOSALS chooses the refiner's proposals (the tracks its databases are built from):
+# smoothed_rescored (default: the best points-free baseline, smoothing of the rescored
+# tracks; the train split's tracks are rescored by 2-fold cross-fitting), smoothed, or
+# tracks (the raw tracker output, as the paper).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install.sh
@@ -22,10 +27,13 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 PANDASET=${PANDASET:-../shared/data/pandaset_002}
 OUT=${OUT:-data/sequences}
 SYNTH=${SYNTH:-data/synthetic}
+BENCH=${BENCH:-bench}
 DETECTOR=${DETECTOR:-waymo_offline_v2}
-PROPOSALS=${PROPOSALS:-tracks}
-case "$PROPOSALS" in tracks|smoothed) ;; *) echo "PROPOSALS must be tracks or smoothed"; exit 2;; esac
+PROPOSALS=${PROPOSALS:-smoothed_rescored}
+case "$PROPOSALS" in tracks|smoothed|smoothed_rescored) ;;
+  *) echo "PROPOSALS must be tracks, smoothed or smoothed_rescored"; exit 2;; esac
 WORK=${WORK:-work_dirs/main/${DETECTOR}_$PROPOSALS}
+[ "$BENCH" = bench ] || WORK=${WORK}_$BENCH
 PY=.venv/bin/python
 if [ -f "$PANDASET/poses.npz" ]; then
   echo "[main] 1/6 converting $PANDASET -> $OUT"
@@ -38,26 +46,36 @@ if [ -f "$PANDASET/poses.npz" ]; then
 else
   echo "[main] 1/6 skipped: no PandaSet sequence at $PANDASET (set PANDASET=...)"
 fi
-echo "[main] 2/6 synthetic benchmark -> $SYNTH/bench (cached after the first run)"
-$PY tools/synth.py --preset bench --out "$SYNTH" --workers 2
+echo "[main] 2/6 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
+$PY tools/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
 for SPLIT in train val test; do
   echo "[main] 3/6 $SPLIT split: $DETECTOR detections, tracks, track databases -> $WORK/*/$SPLIT"
-  $PY tools/simulate_detections.py "$SYNTH/bench/$SPLIT" --out "$WORK/dets/$SPLIT" \
+  $PY tools/simulate_detections.py "$SYNTH/$BENCH/$SPLIT" --out "$WORK/dets/$SPLIT" \
     --preset "$DETECTOR"
-  $PY tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/bench/$SPLIT" \
+  $PY tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/$BENCH/$SPLIT" \
     --out "$WORK/tracks/$SPLIT" --workers 2 --overwrite
   $PY tools/smooth_tracks.py "$WORK/tracks/$SPLIT" --out "$WORK/smoothed/$SPLIT"
-  $PY tools/create_track_data.py --seq-root "$SYNTH/bench/$SPLIT" \
+  if [ "$SPLIT" = train ]; then
+    $PY tools/rescore_tracks.py fit "$WORK/tracks/train" --seq-root "$SYNTH/$BENCH/train" \
+      --model "$WORK/rescorer.pkl"
+    $PY tools/rescore_tracks.py crossfit "$WORK/tracks/train" \
+      --seq-root "$SYNTH/$BENCH/train" --out "$WORK/rescored/train"
+  else
+    $PY tools/rescore_tracks.py apply "$WORK/tracks/$SPLIT" --model "$WORK/rescorer.pkl" \
+      --out "$WORK/rescored/$SPLIT"
+  fi
+  $PY tools/smooth_tracks.py "$WORK/rescored/$SPLIT" --out "$WORK/smoothed_rescored/$SPLIT"
+  $PY tools/create_track_data.py --seq-root "$SYNTH/$BENCH/$SPLIT" \
     --tracks "$WORK/$PROPOSALS/$SPLIT" --out "$WORK/trackdata/$SPLIT" --split "$SPLIT" \
     --workers 2 --overwrite
   if [ "$SPLIT" != train ]; then
-    $PY tools/evaluate.py --gt "$SYNTH/bench/$SPLIT" --pred "$WORK/dets/$SPLIT" \
+    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/dets/$SPLIT" \
       --json "$WORK/dets/${SPLIT}_eval.json" --title "$DETECTOR base detections, bench $SPLIT"
-    $PY tools/evaluate.py --gt "$SYNTH/bench/$SPLIT" --pred "$WORK/tracks/$SPLIT" \
+    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/tracks/$SPLIT" \
       --json "$WORK/tracks/${SPLIT}_eval.json" --title "bidirectional tracks, bench $SPLIT"
   fi
 done
-$PY benchmarks/bench_trackdata.py --seq "$SYNTH/bench/val/synth_01001" \
+$PY benchmarks/bench_trackdata.py --seq "$SYNTH/$BENCH/val/synth_01001" \
   --tracks "$WORK/tracks/val/synth_01001.npz" --manifest "$WORK/trackdata/val/manifest.json" \
   --max-tracks 500 \
   || echo "[main] (track-database build-speed target missed; see the table above)"
@@ -69,7 +87,7 @@ paths() {  # --cfg-options of the refiner for evaluation split $1
   echo train_dataloader.dataset.ann_file="$WORK/trackdata/train/manifest.json" \
     val_dataloader.dataset.ann_file="$WORK/trackdata/val/manifest.json" \
     test_dataloader.dataset.ann_file="$WORK/trackdata/$1/manifest.json" \
-    val_evaluator.seq_root="$SYNTH/bench/val" test_evaluator.seq_root="$SYNTH/bench/$1"
+    val_evaluator.seq_root="$SYNTH/$BENCH/val" test_evaluator.seq_root="$SYNTH/$BENCH/$1"
 }
 if [ -f "$CKPT" ] && [ "${REFINER_RETRAIN:-0}" != 1 ]; then
   echo "[main] 4/6 refiner: reusing $CKPT (REFINER_RETRAIN=1 to train again)"
@@ -79,20 +97,13 @@ else
   OMP_NUM_THREADS=2 $PY tools/train.py "$CONFIG" --work-dir "$REFINER" \
     --cfg-options $(paths val) train_cfg.val_interval=$((EPOCHS + 1))
 fi
-echo "[main] 4/6 points-free rescoring baseline, fitted on the train split's tracks"
-$PY tools/rescore_tracks.py fit "$WORK/tracks/train" --seq-root "$SYNTH/bench/train" \
-  --model "$WORK/rescorer.pkl"
 for SPLIT in val test; do
-  echo "[main] 5/6 $SPLIT split: refine, baselines, table -> $WORK/*/$SPLIT"
+  echo "[main] 5/6 $SPLIT split: refine, score every stage, table -> $WORK/*/$SPLIT"
   # shellcheck disable=SC2046
   OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" \
     --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined/$SPLIT"
-  $PY tools/rescore_tracks.py apply "$WORK/tracks/$SPLIT" --model "$WORK/rescorer.pkl" \
-    --out "$WORK/rescored/$SPLIT"
-  $PY tools/rescore_tracks.py apply "$WORK/smoothed/$SPLIT" --model "$WORK/rescorer.pkl" \
-    --out "$WORK/smoothed_rescored/$SPLIT"
   for STAGE in refined smoothed rescored smoothed_rescored; do
-    $PY tools/evaluate.py --gt "$SYNTH/bench/$SPLIT" --pred "$WORK/$STAGE/$SPLIT" \
+    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/$STAGE/$SPLIT" \
       --json "$WORK/$STAGE/${SPLIT}_eval.json" --title "$STAGE, bench $SPLIT" >/dev/null
   done
   $PY tools/compare_results.py --reference tracks \

@@ -1,17 +1,22 @@
 # The refiner sized for the synthetic bench on 2 CPU cores (the main job trains it in about
-# 10 min, see README): smaller channels, 0.4 m voxels, <= 4096 points per track and 64 per
+# 8 min, see README): smaller channels, 0.4 m voxels, <= 4096 points per track and 64 per
 # proposal, and our TrackTemporalContext in the head. Training uses the tracks with >= 5
-# observed proposals plus 30 % of the others (mostly born from one false positive: the
-# negatives the classifier must learn to reject), 2 epochs.
+# observed proposals plus 30 % of the others (the negatives the classifier must learn to
+# reject), 3 epochs. Recipe chosen on bench val with detector v2 (issue 11): the proposals
+# are the smoothed + rescored tracks (tools/run_main.sh PROPOSALS=smoothed_rescored), so the
+# jitter is a quarter of the paper's, and the output score keeps part of the proposal's
+# score: s_refined^0.7 * s_proposal^0.3 (score_fusion; 1.0 = the paper).
 _base_ = ['../_base_/track_refiner.py']
 
 max_points_per_track = 4096
 min_train_observed = 5
 low_observed_keep = 0.3
-max_epochs = 2
+max_epochs = 3
 lr = 2e-3
+score_fusion = 0.7
 
 model = dict(
+    score_fusion=score_fusion,
     backbone=dict(voxel_size=[0.4, 0.4, 0.4], base_channels=16,
                   encoder_channels=((16,), (32, 32), (64, 64)),
                   decoder_channels=((64, 64, 32), (32, 32, 32), (32, 32, 32)), out_channels=32),
@@ -23,11 +28,11 @@ train_pipeline = [
     dict(type='TrackGlobalRotScaleTrans', rot_range=(-0.78, 0.78), scale_range=(0.95, 1.05),
          z_shift=0.2),
     dict(type='TrackRandomFlip', flip_x=0.5, flip_y=0.5),
-    # half the paper's jitter on half the proposals: with a short CPU schedule the paper's
-    # (every proposal, up to 0.2 l) teaches coarse corrections only, and the refined boxes end
-    # up worse than the tracker's (measured, see README)
-    dict(type='TrackProposalJitter', centre=(0.1, 0.1, 0.05), size_lw=(0.9, 1.1),
-         size_h=(0.95, 1.05), yaw=0.1, prob=0.5),
+    # a quarter of the paper's jitter on half the proposals: the smoothed proposals are
+    # accurate, and larger jitter teaches coarse corrections that make them worse (measured on
+    # val: half the paper's jitter, 2 epochs, gave vehicle L2 APH 85.5 from proposals at 87.4)
+    dict(type='TrackProposalJitter', centre=(0.05, 0.05, 0.03), size_lw=(0.95, 1.05),
+         size_h=(0.97, 1.03), yaw=0.05, prob=0.5),
     dict(type='AssignTrackTargets', assigner=dict(type='TrackCentricAssigner')),
     dict(type='PackTrackInputs'),
 ]

@@ -189,3 +189,41 @@ def test_inference_needs_no_gt(tmp_path):
     with torch.no_grad():
         (res,) = model.predict(**batch)
     assert res.pred_instances_3d.boxes_world.shape == (6, 7) and res.sequence_name == 'nogt'
+
+
+def test_predictions_go_through_mmengine_evaluator_and_dump_results(tmp_path):
+    """The per-track Det3DDataSamples pass mmengine's Evaluator (which calls to_dict()) into
+    TrackRefineMetric-compatible dicts and into DumpResults' pickle."""
+    import pickle
+
+    from mmengine.evaluator import DumpResults, Evaluator
+    model = build_refiner().eval()
+    with torch.no_grad():
+        samples = model.predict(**model.data_preprocessor(track_batch(), False))
+    out = tmp_path / 'refined.pkl'
+    evaluator = Evaluator([DumpResults(out_file_path=str(out))])
+    evaluator.process(samples, data_batch=None)
+    evaluator.evaluate(len(samples))
+    dumped = pickle.loads(out.read_bytes())
+    assert len(dumped) == 2 and dumped[1]['track_id'] == '1'
+    inst = dumped[0]['pred_instances_3d']
+    assert inst['bboxes_3d'].tensor.shape == (12, 7) and inst['frame_idx'].tolist() == list(
+        range(12))
+    assert inst['boxes_world'].shape == (12, 7)
+
+
+def test_score_fusion_blends_refined_and_proposal_scores():
+    torch.manual_seed(0)
+    plain = MODELS.build(dict(type='TrackRefiner', backbone=SMALL_BACKBONE, head=SMALL_HEAD))
+    torch.manual_seed(0)
+    fused = MODELS.build(dict(type='TrackRefiner', backbone=SMALL_BACKBONE, head=SMALL_HEAD,
+                              score_fusion=0.5))
+    batch = track_batch()
+    with torch.no_grad():
+        a = plain.eval().predict(**plain.data_preprocessor(batch, False))
+        b = fused.eval().predict(**fused.data_preprocessor(batch, False))
+    sa, sb = a[0].pred_instances_3d.scores_3d, b[0].pred_instances_3d.scores_3d
+    torch.testing.assert_close(sb, (sa * 0.8) ** 0.5)  # proposals score 0.8
+    with pytest.raises(ValueError, match='score_fusion'):
+        MODELS.build(dict(type='TrackRefiner', backbone=SMALL_BACKBONE, head=SMALL_HEAD,
+                          score_fusion=1.5))

@@ -3,6 +3,7 @@ import importlib.util
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ctrl_plugin.data import read_sequence
 from tests.data.test_waymo_infos import write_waymo
@@ -75,3 +76,38 @@ def test_synth_simulate_evaluate_chain(tmp_path, capsys):
     assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--aph-recall',
                     'heading']) == 0
     assert (tmp_path / 'npz' / 'gt.npz').is_file() and (tmp_path / 'npz' / 'pred.npz').is_file()
+
+
+def test_rescore_tracks_fit_apply_crossfit(tmp_path, capsys):
+    """The rescoring CLI: fit on tracks with GT, apply without GT, cross-fit the training
+    tracks (each sequence rescored by a model that did not see it)."""
+    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.structures import FrameDetections, SequenceDetections, TrackSet
+    from ctrl_plugin.tracking import track_sequence
+    from tests.conftest import make_frames
+    seqs, tracks = tmp_path / 'seqs', tmp_path / 'tracks'
+    tracks.mkdir()
+    for k in range(4):
+        seq = write_sequence(seqs, f's{k}', make_frames(8, seed=k), {})
+        # the car (a real track) and a far false positive with a similar score
+        dets = SequenceDetections(seq.name, [FrameDetections(
+            np.concatenate([f.gt.bboxes_3d, f.gt.bboxes_3d + [30, 0, 0, 0, 0, 0, 0]]),
+            [0.7, 0.6], [0, 0]) for f in seq.frames])
+        track_sequence(dets, seq.timestamps, seq.poses).save(tracks / f's{k}.npz')
+    tool = load_tool('rescore_tracks')
+    model = tmp_path / 'm.pkl'
+    assert tool.main(['fit', str(tracks), '--seq-root', str(seqs), '--model', str(model)]) == 0
+    assert tool.main(['apply', str(tracks), '--model', str(model), '--out',
+                      str(tmp_path / 'out')]) == 0
+    assert tool.main(['crossfit', str(tracks), '--seq-root', str(seqs), '--out',
+                      str(tmp_path / 'cross'), '--folds', '2']) == 0
+    out = capsys.readouterr().out
+    assert '8 training tracks (4 real objects)' in out and '2 folds' in out
+    for name in ('out', 'cross'):
+        ts = TrackSet.load(tmp_path / name / 's0.npz')
+        raw = TrackSet.load(tracks / 's0.npz')
+        assert len(ts) == len(raw) == 2
+        np.testing.assert_array_equal(ts.tracks[0].boxes_world, raw.tracks[0].boxes_world)
+    with pytest.raises(SystemExit, match='folds'):
+        tool.main(['crossfit', str(tracks), '--seq-root', str(seqs), '--out',
+                   str(tmp_path / 'x'), '--folds', '9'])

@@ -32,12 +32,16 @@ class TrackRefiner(Base3DDetector):
         tanh_columns: point columns squashed by ``tanh`` before they are fed (Waymo's
             unbounded intensity and elongation, as FSD does); indices of the database
             columns, applied before ``feature_columns`` picks.
+        score_fusion: weight ``w`` of the refiner's own score in the output score
+            ``s_refined^w · s_proposal^(1 − w)`` (1: the refiner's score alone, the paper;
+            below 1 keeps part of the proposal's score, e.g. when the proposals come from a
+            rescoring baseline).
         data_preprocessor: default ``TrackDataPreprocessor``.
     """
 
     def __init__(self, *, backbone: dict, head: dict,
                  feature_columns: Optional[Seq[int]] = None,
-                 tanh_columns: Optional[Seq[int]] = None,
+                 tanh_columns: Optional[Seq[int]] = None, score_fusion: float = 1.0,
                  data_preprocessor: Optional[dict] = None, init_cfg=None) -> None:
         cfg = data_preprocessor or dict(type='TrackDataPreprocessor')
         # built here from mmdet3d's registry: outside a Runner no default scope is set
@@ -48,6 +52,9 @@ class TrackRefiner(Base3DDetector):
         self.head = MODELS.build(head)
         self.feature_columns = None if feature_columns is None else list(feature_columns)
         self.tanh_columns = list(tanh_columns or [])
+        if not 0.0 <= score_fusion <= 1.0:
+            raise ValueError(f'TrackRefiner: score_fusion must be in [0, 1], got {score_fusion}')
+        self.score_fusion = float(score_fusion)
 
     def extract_feat(self, inputs: Dict[str, torch.Tensor]) -> torch.Tensor:
         """Per-point backbone features ``(ΣP, C)``."""
@@ -102,6 +109,9 @@ class TrackRefiner(Base3DDetector):
         ``Det3DDataSample`` per frame (boxes back in each frame's ego frame)."""
         out = self._forward(inputs)
         boxes, scores = self.head.decode(out, inputs['proposals'])
+        if self.score_fusion < 1.0:
+            prop = inputs['proposal_scores'].clamp(min=1e-6)
+            scores = scores ** self.score_fusion * prop ** (1.0 - self.score_fusion)
         offsets = inputs['proposal_offset'].tolist()
         frames = inputs['proposal_frame']
         results = []

@@ -38,6 +38,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--json', help='write every number to this JSON file')
     parser.add_argument('--dump-npz', help='write gt.npz and pred.npz (interchange) here')
     parser.add_argument('--title', default='', help='table title')
+    parser.add_argument('--allow-extra', action='store_true',
+                        help='warn (instead of failing) when --pred holds files of sequences '
+                        'that are not in --gt')
     parser.add_argument('--aph-recall', default='plain', choices=('plain', 'heading'),
                         help='APH recall: plain TP/(TP+FN) as the official op (default) or '
                         'heading-weighted (this project before issue 10)')
@@ -47,10 +50,21 @@ def parse_args(argv=None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def load_predictions(pred_dir: str, sequences):
-    """Read every sequence's prediction file; returns ('detections'|'tracks', list)."""
+def load_predictions(pred_dir: str, sequences, allow_extra: bool = False):
+    """Read every sequence's prediction file; returns ('detections'|'tracks', list). A
+    prediction file of a sequence that is not in the GT is an error (a warning with
+    ``allow_extra``): it would otherwise be left out without a word."""
     if not os.path.isdir(pred_dir):
         raise FileNotFoundError(f'--pred {pred_dir}: no such directory')
+    names = {s.name for s in sequences}
+    extra = sorted(f[:-4] for f in os.listdir(pred_dir) if f.endswith('.npz')
+                   and not f.startswith('.') and f[:-4] not in names)
+    if extra:
+        msg = (f'--pred {pred_dir}: {len(extra)} prediction file(s) of sequences that are '
+               f'not in the GT ({", ".join(extra[:5])}{", ..." if len(extra) > 5 else ""})')
+        if not allow_extra:
+            raise ValueError(msg + '; pass --allow-extra to evaluate the others anyway')
+        print(f'warning: {msg}; not scored')
     kinds, items = set(), []
     for seq in sequences:
         path = os.path.join(pred_dir, f'{seq.name}.npz')
@@ -73,7 +87,7 @@ def main(argv=None) -> int:
     sequences = read_sequences(args.gt)
     if not sequences:
         raise SystemExit(f'--gt {args.gt}: no sequences')
-    kind, items = load_predictions(args.pred, sequences)
+    kind, items = load_predictions(args.pred, sequences, args.allow_extra)
     gt = gt_eval_set(sequences)
     pred = (trackset_eval_set(sequences, items) if kind == 'tracks'
             else detections_eval_set(sequences, items))

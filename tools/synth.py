@@ -16,6 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 from ctrl_plugin.data.synthetic import PRESETS, generate_split, sequence_name, sequence_up_to_date
+from ctrl_plugin.utils.processes import die_with_parent
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -60,7 +61,8 @@ def main(argv=None) -> int:
         print(f'{len(jobs)} sequence(s) to generate with {args.workers} workers')
         bar = ProgressBar(len(jobs))
         os.environ['OMP_NUM_THREADS'] = '1'
-        with ProcessPoolExecutor(args.workers) as pool:
+        with ProcessPoolExecutor(args.workers, initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             for _ in pool.map(_one, jobs):
                 bar.update()
         print()

@@ -19,6 +19,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 from mmengine.utils import ProgressBar
 
+from ctrl_plugin.utils.processes import die_with_parent
+
 
 def parse_args(argv=None) -> argparse.Namespace:
     """Command-line arguments."""
@@ -93,7 +95,8 @@ def main(argv=None) -> int:
             track_one(job)
             bar.update()
     else:
-        with ProcessPoolExecutor(args.workers) as pool:
+        with ProcessPoolExecutor(args.workers, initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             for _ in pool.map(track_one, jobs):
                 bar.update()
     print()

@@ -169,3 +169,24 @@ def test_matching_prefers_higher_total_iou_and_respects_cutoffs():
              zip(m.pred, m.gt, m.cut_lo, m.cut_hi)}
     # both predictions in (cutoff 0): the optimum is p0-g1 + p1-g0; only p0 in: p0-g0
     assert pairs == {(0, 1, 0, 1), (1, 0, 0, 1), (0, 0, 1, 2)}
+
+
+def test_predictions_on_unannotated_frames_are_not_false_positives(tmp_path):
+    """Frame 1 has no GT annotation (gt None): its predictions are left out with a warning,
+    not counted as false positives (frame 0's one correct box keeps AP = 1)."""
+    from ctrl_plugin.data import FrameData, write_sequence
+    from ctrl_plugin.evaluation.functional import detections_eval_set, gt_eval_set
+    from ctrl_plugin.geometry import yaw_pose
+    from ctrl_plugin.structures import FrameDetections, GTInstances, SequenceDetections
+    box = np.array([[5.0, 0, 0, 4.5, 1.9, 1.6, 0]])
+    frames = [FrameData(0.0, yaw_pose(), np.zeros((4, 4), np.float32),
+                        GTInstances(box, [0], ['a'], [50]), 0),
+              FrameData(0.1, yaw_pose(), np.zeros((4, 4), np.float32), None, 1)]
+    seq = write_sequence(tmp_path, 's', frames, {})
+    dets = SequenceDetections('s', [FrameDetections(box, [0.9], [0]),
+                                    FrameDetections(np.repeat(box, 10, 0), [0.9] * 10,
+                                                    [0] * 10)])
+    with pytest.warns(UserWarning, match='1 frame.*no GT annotation'):
+        pred = detections_eval_set([seq], [dets])
+    assert len(pred) == 1
+    assert evaluate_detection(gt_eval_set([seq]), pred).ap[('Car', 2)] == pytest.approx(1.0)

@@ -75,6 +75,15 @@ def test_synth_simulate_evaluate_chain(tmp_path, capsys):
     assert all(v is None or isinstance(v, float) for v in flat.values())
     assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--aph-recall',
                     'heading']) == 0
+    # a prediction file of a sequence that is not in the GT: an error, or with --allow-extra
+    # a warning naming it
+    import shutil
+    first = sorted((tmp_path / 'dets').glob('*.npz'))[0]
+    shutil.copy(first, tmp_path / 'dets' / 'not_a_sequence.npz')
+    with pytest.raises(ValueError, match='not_a_sequence'):
+        ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets')])
+    assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--allow-extra']) == 0
+    assert 'not_a_sequence' in capsys.readouterr().out
     assert (tmp_path / 'npz' / 'gt.npz').is_file() and (tmp_path / 'npz' / 'pred.npz').is_file()
 
 

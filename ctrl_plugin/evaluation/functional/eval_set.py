@@ -7,6 +7,7 @@ An :class:`EvalSet` is the interchange layout of the evaluation: one row per box
 ``(x, y, z_bottom, l, w, h, yaw)`` in **one frame per frame_id** — GT and predictions of the
 same ``frame_id`` must share it (we use each frame's ego frame; IoU does not care which).
 """
+import warnings
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Tuple
 from typing import Sequence as Seq
@@ -123,13 +124,21 @@ def gt_eval_set(sequences: Seq[Sequence]) -> EvalSet:
 def prediction_eval_set(sequences: Seq[Sequence],
                         per_frame: Dict[Tuple[str, int], tuple]) -> EvalSet:
     """Predictions given per ``(sequence, frame_idx)`` as ``(boxes_ego (M,7), scores (M,),
-    labels (M,), track_ids (M,) or None)``; frames follow ``sequences``."""
+    labels (M,), track_ids (M,) or None)``; frames follow ``sequences``.
+
+    Predictions on frames **without GT annotation** (``FrameRecord.gt is None``; a labelled
+    frame with zero objects is annotated) are left out with a warning: nothing says whether
+    they are right, so they are neither TP nor FP."""
     ids = frame_index(sequences)
     seq_index = {s.name: i for i, s in enumerate(sequences)}
-    rows = []
+    labelled = {(s.name, f.frame_idx) for s in sequences for f in s.frames if f.gt is not None}
+    rows, unlabelled = [], 0
     for key, value in per_frame.items():
         if key not in ids:
             raise ValueError(f'prediction for unknown frame {key} (not in the GT sequences)')
+        if key not in labelled:
+            unlabelled += int(len(value[1]) > 0)
+            continue
         boxes, scores, labels = value[:3]
         track = value[3] if len(value) > 3 and value[3] is not None else None
         n = len(scores)
@@ -139,6 +148,9 @@ def prediction_eval_set(sequences: Seq[Sequence],
                      np.asarray(scores),
                      np.full(n, -1) if track is None else np.asarray(track, np.int64),
                      np.full(n, -1), np.zeros(n), np.full(n, seq_index[key[0]])))
+    if unlabelled:
+        warnings.warn(f'{unlabelled} frame(s) with predictions have no GT annotation; their '
+                      'predictions are not scored', stacklevel=2)
     return _build(rows, ids, seq_index)
 
 

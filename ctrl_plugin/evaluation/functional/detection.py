@@ -36,7 +36,7 @@ Classes are indices into ``('Car', 'Pedestrian', 'Cyclist')``; Waymo calls class
 """
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Tuple
 from typing import Sequence as Seq
 
 import numpy as np
@@ -102,6 +102,11 @@ def average_precision(recall: np.ndarray, precision: np.ndarray,
     return float(np.trapz(pts_p, pts_r))
 
 
+def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """``num / den`` per cutoff, 0 where ``den`` is 0 (the official convention)."""
+    return np.divide(num, den, out=np.zeros(len(den)), where=den > 0)
+
+
 @dataclass
 class ClassCurve:
     """Counts per cutoff for one class, level and IoU setting (``(C,)`` arrays).
@@ -111,24 +116,22 @@ class ClassCurve:
         tp_heading: sum of the heading accuracies of the true positives.
         fp: unmatched predictions.
         fn: unmatched GT (at LEVEL_1: unmatched LEVEL_1 GT).
-        matched: all matches, the TPs plus those with heading accuracy 0 (``None``: = tp).
+        matched: all matches, the TPs plus those with heading accuracy 0.
     """
 
     tp: np.ndarray
     tp_heading: np.ndarray
     fp: np.ndarray
     fn: np.ndarray
-    matched: Optional[np.ndarray] = None
+    matched: np.ndarray
 
     @property
     def recall(self) -> np.ndarray:
         """TP / (TP + FN); 0 without GT (official)."""
-        den = self.tp + self.fn
-        return np.divide(self.tp, den, out=np.zeros(len(den)), where=den > 0)
+        return _ratio(self.tp, self.tp + self.fn)
 
     def _precision(self, numerator: np.ndarray, recall: np.ndarray) -> np.ndarray:
-        den = self.tp + self.fp
-        prec = np.divide(numerator, den, out=np.zeros(len(den)), where=den > 0)
+        prec = _ratio(numerator, self.tp + self.fp)
         return np.where(recall == 0, 1.0, prec)  # official: recall 0 → precision 1
 
     @property
@@ -149,11 +152,7 @@ class ClassCurve:
         """
         if recall not in ('plain', 'heading'):
             raise ValueError(f"aph recall must be 'plain' or 'heading', got {recall!r}")
-        if recall == 'plain':
-            rec = self.recall
-        else:
-            den = self.tp + self.fn
-            rec = np.divide(self.tp_heading, den, out=np.zeros(len(den)), where=den > 0)
+        rec = self.recall if recall == 'plain' else _ratio(self.tp_heading, self.tp + self.fn)
         return average_precision(rec, self._precision(self.tp_heading, rec))
 
 

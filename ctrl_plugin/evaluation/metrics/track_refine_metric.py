@@ -11,11 +11,8 @@ from mmengine.logging import print_log
 
 from ...data import list_sequences, read_sequence
 from ...structures import Track, TrackSet
+from ...utils.arrays import to_numpy
 from ..functional import CLASSES, evaluate_all, gt_eval_set, trackset_eval_set
-
-
-def _numpy(x) -> np.ndarray:
-    return x.detach().cpu().numpy() if hasattr(x, 'detach') else np.asarray(x)
 
 
 @METRICS.register_module()
@@ -58,9 +55,9 @@ class TrackRefineMetric(BaseMetric):
                 continue
             self.results.append(dict(sequence_name=res['sequence_name'],
                                      track_id=str(res['track_id']), label=int(res['label']),
-                                     frames=_numpy(inst['frame_idx']).astype(np.int64),
+                                     frames=to_numpy(inst['frame_idx']).astype(np.int64),
                                      boxes_world=np.asarray(world, np.float64),
-                                     scores=_numpy(inst['scores_3d']).astype(np.float64)))
+                                     scores=to_numpy(inst['scores_3d']).astype(np.float64)))
 
     def compute_metrics(self, results: List[dict]) -> Dict[str, float]:
         """Merge pieces, build TrackSets, evaluate; logs the table."""

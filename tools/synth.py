@@ -13,9 +13,14 @@ import argparse
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 
-from ctrl_plugin.data.synthetic import PRESETS, generate_split, sequence_name, sequence_up_to_date
+from ctrl_plugin.data.synthetic import (
+    PRESETS,
+    generate_split,
+    preset_config,
+    sequence_name,
+    sequence_up_to_date,
+)
 from ctrl_plugin.utils.processes import die_with_parent
 
 
@@ -43,19 +48,17 @@ def _one(job):
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
-    cfg = PRESETS[args.preset]
+    cfg = preset_config(args.preset, args.frames)
     splits = args.splits or list(cfg.splits)
     if args.workers <= 1:
         generate_split(args.out, args.preset, splits, args.overwrite, args.frames)
     else:
         from mmengine.utils import ProgressBar
         jobs = []
-        seq_cfg = cfg if args.frames is None else replace(
-            cfg, world=replace(cfg.world, num_frames=args.frames))
         for split in splits:
             for seed in cfg.splits[split]:
                 dst = os.path.join(args.out, args.preset, split, sequence_name(seed))
-                if args.overwrite or not sequence_up_to_date(dst, seq_cfg):
+                if args.overwrite or not sequence_up_to_date(dst, cfg):
                     jobs.append((args.out, args.preset, split, seed, args.overwrite,
                                  args.frames))
         print(f'{len(jobs)} sequence(s) to generate with {args.workers} workers')

@@ -22,7 +22,13 @@ import numpy as np
 
 from ...geometry import count_points_in_boxes, world_to_ego_boxes
 from ...structures import GTInstances
-from ..sequence_format import FrameData, list_sequences, write_sequence
+from ..sequence_format import (
+    INFO_FILE,
+    FrameData,
+    list_sequences,
+    read_sequence,
+    write_sequence,
+)
 from . import shapes
 from .lidar import LidarConfig, scan
 from .world import World, WorldConfig
@@ -146,17 +152,24 @@ def config_hash(cfg: SynthConfig) -> str:
 
 
 def sequence_up_to_date(path: str, cfg: SynthConfig) -> bool:
-    """Whether the sequence at ``path`` exists and was made with ``cfg``."""
-    return os.path.isfile(os.path.join(path, 'sequence.pkl')) and _cached(path,
-                                                                            config_hash(cfg))
-
-
-def _cached(path: str, want: str) -> bool:
-    from ..sequence_format import read_sequence
+    """Whether the sequence at ``path`` exists and was made with ``cfg`` (its recorded
+    ``synth_config_hash`` equals :func:`config_hash` of ``cfg``)."""
+    if not os.path.isfile(os.path.join(path, INFO_FILE)):
+        return False
     try:
-        return read_sequence(path).metainfo.get('synth_config_hash') == want
+        return read_sequence(path).metainfo.get('synth_config_hash') == config_hash(cfg)
     except (OSError, ValueError):
         return False
+
+
+def preset_config(preset: str, num_frames: Optional[int] = None) -> SynthConfig:
+    """The configuration of ``preset``, with ``num_frames`` frames per sequence if given."""
+    if preset not in PRESETS:
+        raise ValueError(f'unknown preset {preset!r}; choose from {sorted(PRESETS)}')
+    cfg = PRESETS[preset]
+    if num_frames is not None:
+        cfg = replace(cfg, world=replace(cfg.world, num_frames=num_frames))
+    return cfg
 
 
 def sequence_name(seed: int) -> str:
@@ -172,11 +185,7 @@ def generate_split(out_root: str, preset: str = 'bench', splits: Optional[List[s
     there are kept (the cache) unless ``overwrite`` or they were made with another
     configuration (their ``synth_config_hash`` differs: regenerated, with a message);
     ``seeds`` restricts to those seeds. Returns ``{split: [sequence dirs]}``."""
-    if preset not in PRESETS:
-        raise ValueError(f'unknown preset {preset!r}; choose from {sorted(PRESETS)}')
-    cfg = PRESETS[preset]
-    if num_frames is not None:
-        cfg = replace(cfg, world=replace(cfg.world, num_frames=num_frames))
+    cfg = preset_config(preset, num_frames)
     out = {}
     want = config_hash(cfg)
     for split in splits or list(cfg.splits):
@@ -190,7 +199,7 @@ def generate_split(out_root: str, preset: str = 'bench', splits: Optional[List[s
             path = os.path.join(root, name)
             out[split].append(path)
             if name in existing and not overwrite:
-                if _cached(path, want):
+                if sequence_up_to_date(path, cfg):
                     continue
                 print(f'{preset}/{split}/{name}: made with another configuration, '
                       'generating it again')

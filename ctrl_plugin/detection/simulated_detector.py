@@ -144,19 +144,27 @@ class SimulatedDetector:
         pc = cfg.persistent if load_points else None
         if pc is not None:
             site_rng = np.random.default_rng([self.seed, zlib.crc32(seq.name.encode()), 1])
-            sampled = []
+            sampled = {}  # frame → (points, GT index of each point), reused by the main loop
             for i in range(0, len(seq), pc.stride):
                 pts = seq.load_points(i)
-                sampled.append((pts, self._gt_index(pts, seq.frames[i].gt), seq.poses[i]))
-            sites = draw_sites(sampled, [cfg.classes[c].size_prior for c in range(3)], pc,
-                               site_rng)
+                sampled[i] = (pts, self._gt_index(pts, seq.frames[i].gt))
+            sites = draw_sites([(*sampled[i], seq.poses[i]) for i in sampled],
+                               [cfg.classes[c].size_prior for c in range(3)], pc, site_rng)
             firing = initial_state(len(sites.label), pc, site_rng)
         for i, frame in enumerate(seq.frames):
-            points = seq.load_points(i) if load_points else None
-            det = self._frame(frame.gt, points, state, rng, cfg)
+            gt_index = None
+            if pc is not None and i in sampled:
+                points, gt_index = sampled.pop(i)
+            elif load_points:
+                points = seq.load_points(i)
+                if pc is not None:
+                    gt_index = self._gt_index(points, frame.gt)
+            else:
+                points = None
+            det = self._frame(frame.gt, points, gt_index, state, rng, cfg)
             if pc is not None:
-                extra = site_detections(sites, firing, points, self._gt_index(points, frame.gt),
-                                        seq.poses[i], pc, site_rng)
+                extra = site_detections(sites, firing, points, gt_index, seq.poses[i], pc,
+                                        site_rng)
                 firing = step_state(firing, pc, site_rng)
                 if len(extra.labels):
                     scores = [self._score(q, n, site_rng) for q, n in zip(extra.quality,
@@ -190,7 +198,7 @@ class SimulatedDetector:
                               drift=np.zeros(2), blackout=0)
         return state[tid]
 
-    def _frame(self, gt, points, state, rng, cfg) -> FrameDetections:
+    def _frame(self, gt, points, gt_index, state, rng, cfg) -> FrameDetections:
         kept = []  # (gt index, label, noisy box, points)
         for j in range(len(gt)):
             label = int(gt.labels[j])
@@ -230,7 +238,7 @@ class SimulatedDetector:
                     scores.append(score * rng.uniform(0.3, 0.7))
                     labels.append(label)
         if points is not None:
-            self._false_positives(gt, points, rng, cfg, boxes, scores, labels, self._score)
+            self._false_positives(gt, points, gt_index, rng, cfg, boxes, scores, labels)
         if not boxes:
             return FrameDetections.empty()
         return FrameDetections(np.array(boxes), np.array(scores), np.array(labels))
@@ -253,16 +261,18 @@ class SimulatedDetector:
         box[6] = float(wrap_yaw(np.array(box[6])))
         return box
 
-    @staticmethod
-    def _false_positives(gt, points, rng, cfg, boxes, scores, labels, score_fn) -> None:
+    def _false_positives(self, gt, points, gt_index, rng, cfg, boxes, scores, labels) -> None:
+        """Fresh false positives of one frame; ``gt_index`` (the GT box of each point, or
+        None: computed here for the points above the ground only)."""
         count = rng.poisson(cfg.fp_per_frame)
         if count == 0:
             return
         ground = np.percentile(points[:, 2], 10)
-        high = points[points[:, 2] > ground + cfg.ground_clearance]
+        above = points[:, 2] > ground + cfg.ground_clearance
+        high = points[above]
         if len(high) == 0:
             return
-        outside = high[points_in_boxes_index(high, gt.bboxes_3d) < 0] if len(gt) else high
+        outside = high[(self._gt_index(high, gt) if gt_index is None else gt_index[above]) < 0]
         if len(outside) == 0:
             return
         for p in outside[rng.choice(len(outside), size=min(count, len(outside)),
@@ -275,6 +285,6 @@ class SimulatedDetector:
                 scores.append(float(rng.beta(*cfg.fp_score_beta)))
             else:
                 near = int(np.sum(np.hypot(high[:, 0] - p[0], high[:, 1] - p[1]) < 1.0))
-                scores.append(score_fn(rng.beta(*cfg.fp_quality_beta), near, rng))
+                scores.append(self._score(rng.beta(*cfg.fp_quality_beta), near, rng))
             labels.append(label)
 

@@ -26,7 +26,6 @@ model's parameters and size, peak resident memory of the process, and, with
 Exits 1 when a target is missed.
 """
 import argparse
-import json
 import math
 import resource
 import sys
@@ -41,19 +40,11 @@ SPEED_TRACKS = 150
 
 def quality(args) -> bool:
     """Print the per-class comparison and the targets; True when all hold."""
-    from ctrl_plugin.evaluation.functional import stage_table
-    stages = [('tracks', args.tracks)]
-    for spec in args.baseline or []:
-        name, sep, path = spec.partition('=')
-        if not sep or not name or not path:
-            raise SystemExit(f'--baseline {spec!r}: expected NAME=path/to/metrics.json')
-        stages.append((name, path))
-    stages.append(('refined', args.refined))
-    metrics = {}
-    for name, path in stages:
-        with open(path) as fh:
-            metrics[name] = json.load(fh)
-    print(stage_table(list(metrics.items()), reference='tracks'))
+    from ctrl_plugin.evaluation.functional import load_stage_metrics, stage_table
+    stages = load_stage_metrics([f'tracks={args.tracks}', *(args.baseline or []),
+                                 f'refined={args.refined}'], '--baseline')
+    metrics = dict(stages)
+    print(stage_table(stages, reference='tracks'))
     def val(stage: str, key: str) -> float:
         v = metrics[stage].get(key)
         return float('nan') if v is None else float(v)

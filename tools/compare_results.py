@@ -9,11 +9,9 @@ Example::
         --stage "refined=work_dirs/main/refined/val_eval.json" --reference tracks
 """
 import argparse
-import json
-import os
 import sys
 
-from ctrl_plugin.evaluation.functional import stage_table
+from ctrl_plugin.evaluation.functional import load_stage_metrics, stage_table
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -26,25 +24,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def load_stages(specs):
-    """``[(name, metrics)]``; a clear error names a malformed spec or a missing file."""
-    stages = []
-    for spec in specs:
-        name, sep, path = spec.partition('=')
-        if not sep or not name or not path:
-            raise SystemExit(f'--stage {spec!r}: expected NAME=path/to/metrics.json')
-        if not os.path.isfile(path):
-            raise SystemExit(f'--stage {name}: {path} does not exist (run tools/evaluate.py '
-                             f'--json {path} first)')
-        with open(path) as fh:
-            stages.append((name, json.load(fh)))
-    return stages
-
-
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
-    stages = load_stages(args.stage)
+    stages = load_stage_metrics(args.stage)
     if args.reference and args.reference not in dict(stages):
         raise SystemExit(f'--reference {args.reference!r} is not one of the stages '
                          f'{[n for n, _ in stages]}')

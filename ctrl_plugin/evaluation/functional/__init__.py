@@ -21,7 +21,14 @@ from .export import export_npz, load_npz
 from .inspection import InspectionResult, evaluate_inspection
 from .matching import CutoffMatches, match_all_cutoffs
 from .mot import MOTResult, evaluate_mot
-from .report import STAGE_COLUMNS, EvaluationReport, evaluate_all, json_safe, stage_table
+from .report import (
+    STAGE_COLUMNS,
+    EvaluationReport,
+    evaluate_all,
+    json_safe,
+    load_stage_metrics,
+    stage_table,
+)
 
 __all__ = ['CLASSES', 'DEFAULT_CUTOFFS', 'DEFAULT_IOU', 'STRICT_IOU', 'DetectionResult',
            'average_precision', 'evaluate_detection', 'heading_weight', 'EvalSet',
@@ -29,4 +36,4 @@ __all__ = ['CLASSES', 'DEFAULT_CUTOFFS', 'DEFAULT_IOU', 'STRICT_IOU', 'Detection
            'frame_index', 'gt_eval_set', 'prediction_eval_set', 'trackset_eval_set',
            'CutoffMatches', 'match_all_cutoffs', 'export_npz', 'load_npz', 'InspectionResult',
            'evaluate_inspection', 'MOTResult', 'evaluate_mot', 'EvaluationReport',
-           'evaluate_all', 'json_safe', 'STAGE_COLUMNS', 'stage_table']
+           'evaluate_all', 'json_safe', 'load_stage_metrics', 'STAGE_COLUMNS', 'stage_table']

@@ -1,6 +1,8 @@
 """One call that runs every metric, a table for people and a flat dict for machines."""
+import json
+import os
 from dataclasses import dataclass, field
-from typing import Dict, Optional
+from typing import Dict, List, Optional, Tuple
 from typing import Sequence as Seq
 
 import numpy as np
@@ -108,6 +110,23 @@ def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
         mot=evaluate_mot(gt, pred, classes=classes, pairs=pairs, rules=mot_rules)
         if with_mot else None,
         classes=tuple(classes))
+
+
+def load_stage_metrics(specs: Seq[str], option: str = '--stage') -> List[Tuple[str, dict]]:
+    """``[(name, flat metrics)]`` from ``NAME=path/to/metrics.json`` specs (the JSONs of
+    ``tools/evaluate.py --json``); ``SystemExit`` naming ``option`` for a malformed spec or a
+    missing file."""
+    stages = []
+    for spec in specs:
+        name, sep, path = spec.partition('=')
+        if not sep or not name or not path:
+            raise SystemExit(f'{option} {spec!r}: expected NAME=path/to/metrics.json')
+        if not os.path.isfile(path):
+            raise SystemExit(f'{option} {name}: {path} does not exist (run tools/evaluate.py '
+                             f'--json {path} first)')
+        with open(path) as fh:
+            stages.append((name, json.load(fh)))
+    return stages
 
 
 def json_safe(flat: Dict[str, float]) -> Dict[str, Optional[float]]:

@@ -16,7 +16,8 @@ fitted on the others (for refiner proposals whose scores must look like those of
 data)::
 
     python tools/rescore_tracks.py crossfit work_dirs/main/tracks/train \
-        --seq-root data/synthetic/bench/train --out work_dirs/main/rescored/train
+        --seq-root data/synthetic/bench/train --out work_dirs/main/rescored/train \
+        [--model work_dirs/main/rescorer.pkl]
 
 The model file is a pickle: load only files you wrote yourself.
 """
@@ -40,14 +41,34 @@ def _tracksets(folder: str):
     return [(n, TrackSet.load(os.path.join(folder, n))) for n in names]
 
 
-def crossfit(args) -> int:
-    """``crossfit``: each fold of sequences rescored by a model fitted on the other folds."""
+def _labelled(args):
+    """The TrackSets of ``args.tracks`` and their training labels from ``args.seq_root``."""
+    if not 0.0 < args.iou <= 1.0:
+        raise SystemExit(f'--iou must be in (0, 1], got {args.iou}')
     sets = _tracksets(args.tracks)
+    labels = [track_labels(ts, read_sequence(os.path.join(args.seq_root, ts.sequence_name)),
+                           args.iou) for _, ts in sets]
+    return sets, labels
+
+
+def _save_model(sets, labels, combine: str, path: str) -> None:
+    """Fit on every given sequence and write the model."""
+    model = TrackRescorer(combine=combine).fit([ts for _, ts in sets], labels)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with atomic_write(path, 'wb') as fh:
+        pickle.dump(model, fh)
+    n = sum(len(lab) for lab in labels)
+    pos = sum(int(lab.sum()) for lab in labels)
+    print(f'rescorer: {n} training tracks ({pos} real objects) -> {path}')
+
+
+def crossfit(args) -> int:
+    """``crossfit``: each fold of sequences rescored by a model fitted on the other folds;
+    with ``--model`` also the model fitted on all of them (as ``fit``, labels computed once)."""
+    sets, labels = _labelled(args)
     if not 2 <= args.folds <= len(sets):
         raise SystemExit(f'--folds must be in [2, {len(sets)}] (the number of sequences), '
                          f'got {args.folds}')
-    labels = [track_labels(ts, read_sequence(os.path.join(args.seq_root, ts.sequence_name)),
-                           args.iou) for _, ts in sets]
     os.makedirs(args.out, exist_ok=True)
     for fold in range(args.folds):
         held = [k for k in range(len(sets)) if k % args.folds == fold]
@@ -58,6 +79,8 @@ def crossfit(args) -> int:
             model.rescore(sets[k][1]).save(os.path.join(args.out, sets[k][0]))
     print(f'cross-fitted rescoring of {len(sets)} TrackSet(s) ({args.folds} folds) into '
           f'{args.out}')
+    if args.model:
+        _save_model(sets, labels, args.combine, args.model)
     return 0
 
 
@@ -65,20 +88,19 @@ def main(argv=None) -> int:
     """Entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     sub = parser.add_subparsers(dest='cmd', required=True)
-    fit = sub.add_parser('fit', help='train on tracks with GT')
-    fit.add_argument('tracks', help='directory of <sequence>.npz TrackSets (train split)')
-    fit.add_argument('--seq-root', required=True, help='their GT sequences')
+    train = argparse.ArgumentParser(add_help=False)  # options of fit and crossfit
+    train.add_argument('tracks', help='directory of <sequence>.npz TrackSets (train split)')
+    train.add_argument('--seq-root', required=True, help='their GT sequences')
+    train.add_argument('--combine', default='product', choices=('track', 'product'),
+                       help='box score = p(track) · score (product, chosen on val) or p(track)')
+    train.add_argument('--iou', type=float, default=0.3, help='IoU of a real-object track')
+    fit = sub.add_parser('fit', parents=[train], help='train on tracks with GT')
     fit.add_argument('--model', required=True, help='output model file (.pkl)')
-    fit.add_argument('--combine', default='product', choices=('track', 'product'),
-                     help='box score = p(track) · score (product, chosen on val) or p(track)')
-    fit.add_argument('--iou', type=float, default=0.3, help='IoU of a real-object track')
-    cross = sub.add_parser('crossfit', help='rescore training tracks by cross-fitting')
-    cross.add_argument('tracks')
-    cross.add_argument('--seq-root', required=True)
+    cross = sub.add_parser('crossfit', parents=[train],
+                           help='rescore training tracks by cross-fitting')
     cross.add_argument('--out', required=True)
     cross.add_argument('--folds', type=int, default=2)
-    cross.add_argument('--combine', default='product', choices=('track', 'product'))
-    cross.add_argument('--iou', type=float, default=0.3)
+    cross.add_argument('--model', help='also write the model fitted on all the tracks')
     apply = sub.add_parser('apply', help='rescore TrackSets (no GT needed)')
     apply.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
     apply.add_argument('--model', required=True)
@@ -87,20 +109,7 @@ def main(argv=None) -> int:
     if args.cmd == 'crossfit':
         return crossfit(args)
     if args.cmd == 'fit':
-        if not 0.0 < args.iou <= 1.0:
-            raise SystemExit(f'--iou must be in (0, 1], got {args.iou}')
-        sets, labels = [], []
-        for _, ts in _tracksets(args.tracks):
-            seq = read_sequence(os.path.join(args.seq_root, ts.sequence_name))
-            sets.append(ts)
-            labels.append(track_labels(ts, seq, args.iou))
-        model = TrackRescorer(combine=args.combine).fit(sets, labels)
-        os.makedirs(os.path.dirname(os.path.abspath(args.model)), exist_ok=True)
-        with atomic_write(args.model, 'wb') as fh:
-            pickle.dump(model, fh)
-        n = sum(len(lab) for lab in labels)
-        pos = sum(int(lab.sum()) for lab in labels)
-        print(f'rescorer: {n} training tracks ({pos} real objects) -> {args.model}')
+        _save_model(*_labelled(args), args.combine, args.model)
         return 0
     with open(args.model, 'rb') as fh:
         model = pickle.load(fh)

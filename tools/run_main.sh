@@ -56,10 +56,8 @@ for SPLIT in train val test; do
     --out "$WORK/tracks/$SPLIT" --workers 2 --overwrite
   $PY tools/smooth_tracks.py "$WORK/tracks/$SPLIT" --out "$WORK/smoothed/$SPLIT"
   if [ "$SPLIT" = train ]; then
-    $PY tools/rescore_tracks.py fit "$WORK/tracks/train" --seq-root "$SYNTH/$BENCH/train" \
-      --model "$WORK/rescorer.pkl"
     $PY tools/rescore_tracks.py crossfit "$WORK/tracks/train" \
-      --seq-root "$SYNTH/$BENCH/train" --out "$WORK/rescored/train"
+      --seq-root "$SYNTH/$BENCH/train" --out "$WORK/rescored/train" --model "$WORK/rescorer.pkl"
   else
     $PY tools/rescore_tracks.py apply "$WORK/tracks/$SPLIT" --model "$WORK/rescorer.pkl" \
       --out "$WORK/rescored/$SPLIT"

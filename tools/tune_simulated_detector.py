@@ -28,8 +28,8 @@ from ctrl_plugin.evaluation.functional import (
     evaluate_detection,
     gt_eval_set,
 )
-from ctrl_plugin.geometry import ego_to_world_boxes, iou_3d
-from ctrl_plugin.structures import TrackSource
+from ctrl_plugin.geometry import iou_3d
+from ctrl_plugin.postprocess import observed_gt_iou
 from ctrl_plugin.tracking import track_sequence
 
 BINS = ((1, 1), (2, 4), (5, 19), (20, 10 ** 9))
@@ -74,21 +74,8 @@ def detection_kinds(seq, dets) -> tuple:
 
 def fp_track_observations(seq, trackset) -> list:
     """Observed-box counts of the FP-born tracks (see module doc)."""
-    gt_world = [ego_to_world_boxes(f.gt.bboxes_3d, f.ego2world) for f in seq.frames]
-    counts = []
-    for track in trackset.tracks:
-        obs = np.flatnonzero(track.source == TrackSource.OBSERVED)
-        if obs.size == 0:
-            continue
-        hit = False
-        for k in obs:
-            g = gt_world[int(track.frame_idx[k])]
-            if len(g) and iou_3d(track.boxes_world[k:k + 1], g).max() >= 0.1:
-                hit = True
-                break
-        if not hit:
-            counts.append(obs.size)
-    return counts
+    return [len(b) for b in observed_gt_iou(trackset, seq, same_class=False)
+            if len(b) and b.max() < 0.1]
 
 
 def main(argv=None) -> int:

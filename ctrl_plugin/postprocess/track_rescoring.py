@@ -55,24 +55,36 @@ def track_features(track: Track) -> np.ndarray:
                      *b[:, 3:6].std(axis=0), speed, gap], np.float64)
 
 
+def observed_gt_iou(trackset: TrackSet, sequence: Sequence,
+                    same_class: bool = True) -> List[np.ndarray]:
+    """Per track, ``(O,)`` the largest 3D IoU of each of its observed boxes with the GT boxes
+    of that box's frame (of the track's class with ``same_class``; 0 where the frame has
+    none). World frame; one IoU call per frame for all tracks together."""
+    obs = [np.flatnonzero(t.source == TrackSource.OBSERVED) for t in trackset]
+    frames = np.concatenate([t.frame_idx[o] for t, o in zip(trackset, obs)] + [np.zeros(0)])
+    boxes = np.concatenate([t.boxes_world[o] for t, o in zip(trackset, obs)]
+                           + [np.zeros((0, 7))])
+    labels = np.concatenate([np.full(len(o), t.label) for t, o in zip(trackset, obs)]
+                            + [np.zeros(0)])
+    best = np.zeros(len(frames))
+    order = np.argsort(frames, kind='stable')
+    uniq, starts = np.unique(frames[order], return_index=True)
+    for f, rows in zip(uniq.astype(int), np.split(order, starts[1:])):
+        gt = sequence.frames[f].gt
+        if gt is None or len(gt) == 0:
+            continue
+        iou = np.asarray(iou_3d(boxes[rows], ego_to_world_boxes(gt.bboxes_3d,
+                                                                sequence.frames[f].ego2world)))
+        if same_class:
+            iou = np.where(labels[rows][:, None] == gt.labels[None, :], iou, 0.0)
+        best[rows] = iou.max(axis=1)
+    return np.split(best, np.cumsum([len(o) for o in obs])[:-1]) if obs else []
+
+
 def track_labels(trackset: TrackSet, sequence: Sequence, iou: float = 0.3) -> np.ndarray:
     """``(T,)`` int64 training labels of the tracks of one sequence (see module doc)."""
-    gt_world = [ego_to_world_boxes(f.gt.bboxes_3d, f.ego2world) if f.gt is not None
-                else np.zeros((0, 7)) for f in sequence.frames]
-    gt_labels = [f.gt.labels if f.gt is not None else np.zeros(0, np.int64)
-                 for f in sequence.frames]
-    out = np.zeros(len(trackset), np.int64)
-    for k, track in enumerate(trackset):
-        obs = np.flatnonzero(track.source == TrackSource.OBSERVED)
-        if obs.size == 0:
-            continue
-        hits = 0
-        for i in obs:
-            f = int(track.frame_idx[i])
-            g = gt_world[f][gt_labels[f] == track.label]
-            hits += bool(len(g)) and float(iou_3d(track.boxes_world[i:i + 1], g).max()) >= iou
-        out[k] = int(hits >= 0.5 * obs.size)
-    return out
+    return np.array([int(len(b) > 0 and (b >= iou).sum() >= 0.5 * len(b))
+                     for b in observed_gt_iou(trackset, sequence)], np.int64)
 
 
 @dataclass

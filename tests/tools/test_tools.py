@@ -120,3 +120,11 @@ def test_rescore_tracks_fit_apply_crossfit(tmp_path, capsys):
     with pytest.raises(SystemExit, match='folds'):
         tool.main(['crossfit', str(tracks), '--seq-root', str(seqs), '--out',
                    str(tmp_path / 'x'), '--folds', '9'])
+    # crossfit --model also writes the model fit would write (the labels computed once)
+    assert tool.main(['crossfit', str(tracks), '--seq-root', str(seqs), '--out',
+                      str(tmp_path / 'cross2'), '--model', str(tmp_path / 'm2.pkl')]) == 0
+    assert tool.main(['apply', str(tracks), '--model', str(tmp_path / 'm2.pkl'), '--out',
+                      str(tmp_path / 'out2')]) == 0
+    for a, b in zip(TrackSet.load(tmp_path / 'out' / 's1.npz'),
+                    TrackSet.load(tmp_path / 'out2' / 's1.npz')):
+        np.testing.assert_array_equal(a.scores, b.scores)

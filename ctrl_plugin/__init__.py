@@ -14,6 +14,7 @@ from . import (  # noqa: E402
            evaluation,
            geometry,
            models,
+           postprocess,
            structures,
            trackdata,
            tracking,  # noqa: E402
@@ -24,6 +25,7 @@ from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  #
 
 __version__ = '0.1.0'
 
-__all__ = ['apis', 'compat', 'data', 'detection', 'evaluation', 'geometry', 'models', 'structures',
+__all__ = ['apis', 'compat', 'data', 'detection', 'evaluation', 'geometry', 'models', 'postprocess',
+           'structures',
            'trackdata', 'tracking', 'SequenceFrameDataset', 'TrackDataset', 'WaymoStyleMetric',
            'BidirectionalImmortalTracker', 'BidirectionalTrackingHook', '__version__']

@@ -61,6 +61,17 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db):
     if 'model' in cfg:
         MODELS.build(cfg.model)
         built += 1
+    if 'tta_pipeline' in cfg:  # TTA: the test dataset through the TTA pipeline, V views
+        from mmdet3d.registry import TASK_UTILS
+        ds_cfg = dict(cfg.test_dataloader['dataset'], ann_file=str(manifest),
+                      pipeline=cfg.tta_pipeline)
+        views = DATASETS.build(ds_cfg)[0]
+        assert len(views['inputs']) == len(views['metas']) == 4
+        assert [m['tta_view'][0][:2] for m in views['metas']] == [
+            (False, False), (True, False), (False, True), (True, True)]
+        MODELS.build(dict(cfg.tta_model, module=cfg.model))
+        for step in cfg.get('postprocess', []):
+            TASK_UTILS.build(step)
     for key in ('val_evaluator', 'test_evaluator'):
         if key in cfg:
             ev = cfg[key].copy()

@@ -4,6 +4,7 @@ Example::
 
     python tools/test.py configs/synthetic/ctrl_refiner_synthetic.py work_dirs/x/epoch_2.pth \
         --cfg-options test_evaluator.out_dir=work_dirs/x/refined
+    python tools/test.py CONFIG CHECKPOINT --tta   # Track TTA (cfg.tta_model, cfg.tta_pipeline)
 """
 import argparse
 import sys
@@ -19,7 +20,25 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('config', help='test config file path')
     parser.add_argument('checkpoint', help='checkpoint file')
     parser.add_argument('--work-dir', help='the dir to save logs and metrics')
+    parser.add_argument('--tta', action='store_true',
+                        help='test-time augmentation: cfg.tta_model wraps cfg.model, '
+                        'cfg.tta_pipeline replaces the test pipeline')
     return parse_runner_args(parser, argv)
+
+
+def enable_tta(cfg) -> None:
+    """Switch ``cfg`` to test-time augmentation, as mmdet3d's ``tools/test.py --tta``:
+    ``cfg.tta_model`` wraps ``cfg.model``, ``cfg.tta_pipeline`` is the test pipeline and
+    ``cfg.tta_collate_fn`` (when set) the test collate function."""
+    missing = [k for k in ('tta_model', 'tta_pipeline') if k not in cfg]
+    if missing:
+        raise SystemExit(f'--tta: the config has no {" or ".join(missing)} (see '
+                         'configs/_base_/track_refiner.py)')
+    cfg.test_dataloader.dataset.pipeline = cfg.tta_pipeline
+    if cfg.get('tta_collate_fn') is not None:
+        cfg.test_dataloader.collate_fn = cfg.tta_collate_fn
+    cfg.tta_model.module = cfg.model
+    cfg.model = cfg.tta_model
 
 
 def main(argv=None) -> dict:
@@ -28,6 +47,8 @@ def main(argv=None) -> dict:
     cfg = load_config(args.config, work_dir=args.work_dir, cfg_options=args.cfg_options,
                       launcher=args.launcher)
     cfg.load_from = args.checkpoint
+    if args.tta:
+        enable_tta(cfg)
     runner = Runner.from_cfg(cfg)
     return runner.test()
 

@@ -80,3 +80,27 @@ log_level = 'INFO'
 load_from = None
 resume = False
 randomness = dict(seed=0)
+
+# Track TTA (tools/test.py CONFIG CKPT --tta): the refiner runs on every view of each track and
+# TrackTTAModel merges the views per time step. Default: the paper's double flip (4 views);
+# rotations [-2π/3, 0, 2π/3] (3 views) or both (12 views: TestTimeAug takes the product of its
+# lists) by putting tta_rotations in the TestTimeAug transforms instead of / after tta_flips.
+tta_model = dict(type='TrackTTAModel')
+tta_flips = [dict(type='TrackTTAView'), dict(type='TrackTTAView', flip_x=True),
+             dict(type='TrackTTAView', flip_y=True),
+             dict(type='TrackTTAView', flip_x=True, flip_y=True)]
+tta_rotations = [dict(type='TrackTTAView', rotation=-2.0943951023931953),
+                 dict(type='TrackTTAView'),
+                 dict(type='TrackTTAView', rotation=2.0943951023931953)]
+tta_pipeline = [dict(type='TestTimeAug', transforms=[tta_flips, [dict(type='PackTrackInputs')]])]
+tta_collate_fn = dict(type='collate_track_views')
+
+# Post-processing of refined tracks (tools/postprocess.py IN --seq-root SEQS --out OUT --config
+# THIS_CONFIG [--gt-base]), in order: remove boxes without LiDAR points, then TCO of vehicles
+# and cyclists (paper settings: k = 10 neighbours, frames with > 60 points, crop height + 1 m,
+# ICP correspondence 2 m).
+postprocess = [
+    dict(type='EmptyBoxRemover', min_points=1),
+    dict(type='TrackCoherenceOptimizer', classes=['Car', 'Cyclist'], k=10, min_points=60,
+         height_margin=1.0, max_correspondence=2.0),
+]

@@ -49,3 +49,7 @@ param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)
+# Track TTA (tools/test.py ... --tta): the same point subset for every view, then the views
+tta_pipeline = [dict(type='TrackPointSample', max_points=max_points_per_track),
+                dict(type='TestTimeAug',
+                     transforms=[{{_base_.tta_flips}}, [dict(type='PackTrackInputs')]])]

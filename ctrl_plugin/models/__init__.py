@@ -1,10 +1,11 @@
-"""Models of the refiner: backbone, head, detector, preprocessor, task modules."""
+"""Models of the refiner: backbone, head, detector, preprocessor, task modules, TTA."""
 from . import task_modules
 from .backbones import TrackSparseUNet
 from .data_preprocessors import TrackDataPreprocessor
 from .detectors import TrackRefiner
 from .heads import TrackRefineHead
 from .task_modules import ObjectCentricAssigner, TrackCentricAssigner
+from .tta import TrackTTAModel
 
 __all__ = ['task_modules', 'TrackSparseUNet', 'TrackDataPreprocessor', 'TrackRefiner',
-           'TrackRefineHead', 'ObjectCentricAssigner', 'TrackCentricAssigner']
+           'TrackRefineHead', 'ObjectCentricAssigner', 'TrackCentricAssigner', 'TrackTTAModel']

@@ -1,5 +1,11 @@
-"""Post-processing of tracks: the points-free baselines (temporal smoothing, rescoring)."""
+"""Post-processing of tracks: the points-free baselines (temporal smoothing, rescoring), and
+the paper's post-processing (§3.4): empty-box removal, Track TTA's merge, TCO."""
+from .box_points import EmptyRemoval, TrackCrops, crop_track_points, remove_empty_boxes
+from .empty_box_remover import EmptyBoxRemover
+from .gt_base_boxes import BaseBox, gt_base_boxes
+from .tco import TCOResult, TCOSettings, chamfer, optimize_track_coherence, register_shapes
 from .temporal_smoothing import smooth_track, smooth_trackset
+from .track_coherence_optimizer import TCOOutput, TrackCoherenceOptimizer
 from .track_rescoring import (
     FEATURES,
     TrackRescorer,
@@ -7,6 +13,25 @@ from .track_rescoring import (
     track_features,
     track_labels,
 )
+from .track_tta import (
+    MergedBoxes,
+    TTAView,
+    apply_view_boxes,
+    apply_view_points,
+    circular_median,
+    combined_views,
+    double_flip_views,
+    invert_view_boxes,
+    invert_view_chain,
+    merge_views,
+    rotation_views,
+)
 
 __all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'track_features',
-           'track_labels', 'observed_gt_iou']
+           'track_labels', 'observed_gt_iou', 'EmptyRemoval', 'TrackCrops',
+           'crop_track_points', 'remove_empty_boxes', 'EmptyBoxRemover', 'BaseBox',
+           'gt_base_boxes', 'TCOResult', 'TCOSettings', 'chamfer', 'optimize_track_coherence',
+           'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer', 'MergedBoxes', 'TTAView',
+           'apply_view_boxes', 'apply_view_points', 'circular_median', 'combined_views',
+           'double_flip_views', 'invert_view_boxes', 'invert_view_chain', 'merge_views',
+           'rotation_views']

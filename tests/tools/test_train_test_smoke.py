@@ -2,6 +2,8 @@
 import importlib.util
 from pathlib import Path
 
+import numpy as np
+
 from ctrl_plugin.structures import TrackSet
 
 REPO = Path(__file__).resolve().parents[2]
@@ -35,6 +37,37 @@ def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
     refined = TrackSet.load(tmp_path / 'refined' / 'tiny.npz')
     assert len(refined) >= 1 and refined.num_frames == 12
     check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path)
+    check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work)
+
+
+def check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work):
+    """tools/test.py --tta (TrackTTAModel over the double flip) and tools/postprocess.py on
+    its output (the config's steps; then TCO with GT base boxes, resumable)."""
+    import json
+    tta_opts = [o for o in opts if not o.startswith('test_evaluator.out_dir')]
+    metrics = load_tool('test').main([config, str(ckpt), '--work-dir', str(work), '--tta',
+                                      '--cfg-options', *tta_opts,
+                                      f'test_evaluator.out_dir={tmp_path / "tta"}'])
+    assert 0.0 <= metrics['refine/Car/L2_3D_APH'] <= 1.0
+    tta = TrackSet.load(tmp_path / 'tta' / 'tiny.npz')
+    plain = TrackSet.load(tmp_path / 'refined' / 'tiny.npz')
+    assert [t.track_id for t in tta] == [t.track_id for t in plain]
+    for a, b in zip(tta, plain):  # views mapped back: merged boxes stay near the plain ones
+        assert np.abs(a.boxes_world[:, :2] - b.boxes_world[:, :2]).max() < 2.0
+    post = load_tool('postprocess')
+    out = tmp_path / 'post'
+    assert post.main([str(tmp_path / 'tta'), '--seq-root', str(seq_root), '--out', str(out),
+                      '--config', config, '--workers', '1', '--json',
+                      str(tmp_path / 'post.json')]) == 0
+    stats = json.loads((tmp_path / 'post.json').read_text())
+    assert [s['type'] for s in stats['steps']] == ['EmptyBoxRemover', 'TrackCoherenceOptimizer']
+    assert stats['sequences'] == 1 and TrackSet.load(out / 'tiny.npz').metainfo['postprocess']
+    # up to date: a second run skips the sequence
+    assert post.main([str(tmp_path / 'tta'), '--seq-root', str(seq_root), '--out', str(out),
+                      '--config', config, '--json', str(tmp_path / 'post2.json')]) == 0
+    assert json.loads((tmp_path / 'post2.json').read_text())['sequences'] == 0
+    assert post.main([str(tmp_path / 'tta'), '--seq-root', str(seq_root), '--out',
+                      str(tmp_path / 'gt'), '--steps', 'tco', '--gt-base']) == 0
 
 
 def check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path):

@@ -1,6 +1,6 @@
 """Track-sample transforms (``TRANSFORMS``) and the batch collate function."""
 from .assign_track_targets import AssignTrackTargets
-from .pack_track_inputs import PackTrackInputs, collate_tracks
+from .pack_track_inputs import PackTrackInputs, collate_track_views, collate_tracks
 from .track_global_rot_scale_trans import (
                                            TrackGlobalRotScaleTrans,
                                            invert_rot_scale_trans,
@@ -9,7 +9,8 @@ from .track_global_rot_scale_trans import (
 from .track_point_sample import TrackPointSample
 from .track_proposal_jitter import TrackProposalJitter
 from .track_random_flip import TrackRandomFlip, flip
+from .track_tta_view import TrackTTAView
 
-__all__ = ['AssignTrackTargets', 'PackTrackInputs', 'collate_tracks',
+__all__ = ['AssignTrackTargets', 'PackTrackInputs', 'collate_tracks', 'collate_track_views',
            'TrackGlobalRotScaleTrans', 'invert_rot_scale_trans', 'rot_scale_trans',
-           'TrackPointSample', 'TrackProposalJitter', 'TrackRandomFlip', 'flip']
+           'TrackPointSample', 'TrackProposalJitter', 'TrackRandomFlip', 'flip', 'TrackTTAView']

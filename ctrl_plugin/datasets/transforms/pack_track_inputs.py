@@ -28,7 +28,7 @@ TENSOR_KEYS = {'points': torch.float32, 'point_frame': torch.int64,
                'cls_target': torch.float32, 'reg_target': torch.float32,
                'assigned_iou': torch.float32, 'assigned_gt': torch.int64}
 META_KEYS = ('sequence_name', 'track_id', 'label', 'ref_pose', 'sample_idx', 'global_aug',
-             'flips', 'point_columns')
+             'flips', 'point_columns', 'tta_view')
 
 
 @TRANSFORMS.register_module()
@@ -56,3 +56,19 @@ def collate_tracks(batch: List[dict]) -> dict:
         if all(key in b['inputs'] for b in batch):
             out[key] = torch.cat([b['inputs'][key] for b in batch])
     return out
+
+
+@FUNCTIONS.register_module()
+def collate_track_views(batch: List[dict]) -> dict:
+    """Collate test-time-augmented samples (mmcv ``TestTimeAug`` output: ``{'inputs': [V
+    views], 'metas': [V views]}`` per sample) into ``{key: [V per-view batches of
+    collate_tracks]}`` — the layout mmengine's ``BaseTTAModel.test_step`` splits per view."""
+    if not batch:
+        raise ValueError('collate_track_views: empty batch')
+    views = len(batch[0]['inputs'])
+    if any(len(b['inputs']) != views or len(b['metas']) != views for b in batch):
+        raise ValueError('collate_track_views: every sample must have the same number of '
+                         'views (inputs and metas)')
+    per_view = [collate_tracks([dict(inputs=b['inputs'][v], metas=b['metas'][v])
+                                for b in batch]) for v in range(views)]
+    return {key: [pv[key] for pv in per_view] for key in per_view[0]}

@@ -10,6 +10,7 @@ from mmdet3d.structures import Det3DDataSample, LiDARInstance3DBoxes
 from mmengine.structures import InstanceData
 
 from ...geometry import transform_boxes
+from ...postprocess.track_tta import invert_view_chain
 
 
 @MODELS.register_module()
@@ -103,7 +104,10 @@ class TrackRefiner(Base3DDetector):
         ``(x, y, z_bottom, l, w, h, yaw)``), ``scores_3d``, ``labels_3d``, ``frame_idx`` (int64
         tensor) and, when the track's ``ref_pose`` is known, ``boxes_world`` (numpy float64
         ``(F, 7)``, world frame). The metainfo carries ``track_id``, ``label``,
-        ``sequence_name`` and ``ref_pose``. mmdet3d's ``DumpResults`` pickles these samples;
+        ``sequence_name``, ``ref_pose`` and, for a TTA view (``TrackTTAView`` in the
+        pipeline), ``tta_view``: that view's boxes are mapped back to the original reference
+        pose here, so every output is in the same frame. mmdet3d's ``DumpResults`` pickles
+        these samples;
         ``TrackRefineMetric(out_dir=...)`` gathers them into one TrackSet per sequence, and
         :func:`~ctrl_plugin.structures.trackset_to_det3d_samples` turns a TrackSet into one
         ``Det3DDataSample`` per frame (boxes back in each frame's ego frame)."""
@@ -118,6 +122,8 @@ class TrackRefiner(Base3DDetector):
         for b, meta in enumerate(data_samples or [{}] * (len(offsets) - 1)):
             s, e = offsets[b], offsets[b + 1]
             bx = boxes[s:e].detach().cpu().to(torch.float64)
+            if meta.get('tta_view'):  # a TTA view: back to the reference pose
+                bx = torch.from_numpy(invert_view_chain(bx.numpy(), meta['tta_view']))
             label = meta.get('label')
             inst = InstanceData()
             inst.bboxes_3d = LiDARInstance3DBoxes(bx.float(), box_dim=7, origin=(0.5, 0.5, 0.0))
@@ -127,6 +133,8 @@ class TrackRefiner(Base3DDetector):
             inst.frame_idx = frames[s:e].cpu().long()
             metainfo = dict(track_id=meta.get('track_id'), label=label,
                             sequence_name=meta.get('sequence_name'))
+            if meta.get('tta_view'):
+                metainfo['tta_view'] = tuple(tuple(v) for v in meta['tta_view'])
             if 'ref_pose' in meta:
                 pose = np.asarray(meta['ref_pose'], np.float64)
                 metainfo['ref_pose'] = pose

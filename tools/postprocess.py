@@ -1,0 +1,191 @@
+"""Post-process refined tracks: empty-box removal and/or TCO, TrackSets in → TrackSets out.
+
+Examples::
+
+    # the config's `postprocess` steps (configs/_base_/track_refiner.py: empty removal, TCO)
+    python tools/postprocess.py work_dirs/x/refined/val --seq-root data/synthetic/bench/val \
+        --out work_dirs/x/post/val --config configs/synthetic/ctrl_refiner_synthetic.py
+    # one step, TCO with one GT box per track (the paper's semi-automatic setting)
+    python tools/postprocess.py IN --seq-root SEQS --out OUT --steps tco --gt-base
+
+Steps are TASK_UTILS configs run in order on each sequence (``EmptyBoxRemover``,
+``TrackCoherenceOptimizer``). ``--steps`` picks them by short name (``empty``, ``tco``) with
+their default settings; ``--config`` takes the list ``postprocess`` of an mmdet3d config.
+Resumable: a sequence whose output was written with the same steps, ``--gt-base`` and input
+file is skipped (``--overwrite`` redoes it). One worker process per sequence (``--workers``),
+a progress bar counts sequences; ``--json`` writes per-class counts (boxes removed, tracks
+registered) and the time per step.
+"""
+import argparse
+import hashlib
+import json
+import os
+import sys
+import time
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
+
+from mmengine.utils import ProgressBar
+
+from ctrl_plugin.utils.processes import die_with_parent
+
+SHORT = {'empty': dict(type='EmptyBoxRemover', min_points=1),
+         'tco': dict(type='TrackCoherenceOptimizer')}
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """Command-line arguments."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
+    parser.add_argument('--seq-root', required=True, help='directory of the sequences')
+    parser.add_argument('--out', required=True)
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument('--config', help='mmdet3d config with a `postprocess` list of steps')
+    src.add_argument('--steps', help=f'comma-separated short names: {", ".join(SHORT)}')
+    parser.add_argument('--gt-base', action='store_true',
+                        help='TCO: one GT box per track from the sequence GT (semi-automatic)')
+    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--overwrite', action='store_true')
+    parser.add_argument('--json', help='write counts and timings here')
+    return parser.parse_args(argv)
+
+
+def load_steps(args) -> list:
+    """The step configs from ``--config`` or ``--steps``."""
+    if args.config:
+        from mmengine.config import Config
+        cfg = Config.fromfile(args.config)
+        steps = cfg.get('postprocess')
+        if not steps:
+            raise SystemExit(f'--config {args.config}: no `postprocess` list of steps')
+        return [dict(s) for s in steps]
+    names = [s.strip() for s in args.steps.split(',') if s.strip()]
+    bad = [n for n in names if n not in SHORT]
+    if bad or not names:
+        raise SystemExit(f'--steps: unknown {bad or names}; choose from {sorted(SHORT)}')
+    return [dict(SHORT[n]) for n in names]
+
+
+def fingerprint(steps: list, gt_base: bool, in_path: str) -> str:
+    """What an output depends on: the steps, the GT-base flag and the input file's bytes."""
+    h = hashlib.sha1(json.dumps([steps, gt_base], sort_keys=True, default=str).encode())
+    with open(in_path, 'rb') as fh:
+        h.update(fh.read())
+    return h.hexdigest()[:16]
+
+
+def up_to_date(out_path: str, key: str) -> bool:
+    """True when ``out_path`` exists and was written for ``key``."""
+    from ctrl_plugin.structures import TrackSet
+    if not os.path.isfile(out_path):
+        return False
+    try:
+        return TrackSet.load(out_path).metainfo.get('postprocess_key') == key
+    except (ValueError, OSError):
+        return False
+
+
+def process_one(job) -> dict:
+    """Run every step on one sequence in this process (one thread); returns its stats."""
+    import torch
+    torch.set_num_threads(1)
+    from mmdet3d.registry import TASK_UTILS
+
+    import ctrl_plugin  # noqa: F401  (registers the steps)
+    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.postprocess import EmptyBoxRemover, TrackCoherenceOptimizer, gt_base_boxes
+    from ctrl_plugin.structures import TrackSet
+    in_path, seq_dir, out_path, steps, gt_base, key = job
+    trackset = TrackSet.load(in_path)
+    seq = read_sequence(seq_dir)
+    stats = dict(sequence=seq.name, steps=[])
+    for cfg in steps:
+        step = TASK_UTILS.build(cfg)
+        start = time.perf_counter()
+        info = dict(type=cfg['type'])
+        if isinstance(step, EmptyBoxRemover):
+            res = step.run(trackset, seq)
+            trackset = res.trackset
+            info.update(removed=res.removed, kept=res.kept, dropped_tracks=res.dropped_tracks)
+        elif isinstance(step, TrackCoherenceOptimizer):
+            bases = gt_base_boxes(trackset, seq) if gt_base else {}
+            res = step.run(trackset, seq, base_boxes=bases)
+            trackset = res.trackset
+            info.update(tracks=len(res.results), given_boxes=len(bases),
+                        registered=sum(int(r.reference_row >= 0) for r in res.results.values()),
+                        frames_accepted=sum(int(r.accepted.sum()) for r in res.results.values()))
+        else:
+            trackset = step(trackset, seq)
+        info['seconds'] = time.perf_counter() - start
+        stats['steps'].append(info)
+    trackset.metainfo = dict(trackset.metainfo, postprocess=steps, postprocess_gt_base=gt_base,
+                             postprocess_key=key)
+    trackset.save(out_path)
+    return stats
+
+
+def summarise(all_stats: list) -> dict:
+    """Per step: summed counts over the sequences."""
+    out = []
+    for i, first in enumerate(all_stats[0]['steps'] if all_stats else []):
+        total = defaultdict(float)
+        per_class = defaultdict(lambda: defaultdict(int))
+        for st in all_stats:
+            info = st['steps'][i]
+            for k, v in info.items():
+                if isinstance(v, dict):
+                    for c, n in v.items():
+                        per_class[k][str(c)] += n
+                elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                    total[k] += v
+        out.append(dict(type=first['type'], **total, **{k: dict(v) for k, v in
+                                                          per_class.items()}))
+    return dict(sequences=len(all_stats), steps=out)
+
+
+def main(argv=None) -> int:
+    """Entry point."""
+    args = parse_args(argv)
+    os.environ.setdefault('OMP_NUM_THREADS', '1')
+    steps = load_steps(args)
+    names = sorted(f[:-4] for f in os.listdir(args.tracks) if f.endswith('.npz'))
+    if not names:
+        raise SystemExit(f'{args.tracks}: no TrackSet files')
+    os.makedirs(args.out, exist_ok=True)
+    jobs = []
+    for name in names:
+        seq_dir = os.path.join(args.seq_root, name)
+        if not os.path.isdir(seq_dir):
+            raise FileNotFoundError(f'--seq-root {args.seq_root}: no sequence {name!r} for '
+                                    f'{args.tracks}/{name}.npz')
+        in_path, out_path = (os.path.join(d, f'{name}.npz') for d in (args.tracks, args.out))
+        key = fingerprint(steps, args.gt_base, in_path)
+        if not args.overwrite and up_to_date(out_path, key):
+            continue
+        jobs.append((in_path, seq_dir, out_path, steps, args.gt_base, key))
+    print(f'post-processing {len(jobs)} sequence(s) with {[s["type"] for s in steps]}'
+          f'{" (GT base boxes)" if args.gt_base else ""} ({len(names) - len(jobs)} up to date)')
+    bar, stats = ProgressBar(len(jobs)), []
+    if args.workers <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            stats.append(process_one(job))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(args.workers, initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
+            for st in pool.map(process_one, jobs):
+                stats.append(st)
+                bar.update()
+    print()
+    summary = summarise(stats)
+    for st in summary['steps']:
+        print(f'  {st["type"]}: ' + ', '.join(f'{k}={v:.1f}' if isinstance(v, float) else
+                                              f'{k}={v}' for k, v in st.items() if k != 'type'))
+    if args.json:
+        with open(args.json, 'w') as fh:
+            json.dump(summary, fh, indent=1)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

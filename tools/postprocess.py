@@ -9,8 +9,9 @@ Examples::
     python tools/postprocess.py IN --seq-root SEQS --out OUT --steps tco --gt-base
 
 Steps are TASK_UTILS configs run in order on each sequence (``EmptyBoxRemover``,
-``TrackCoherenceOptimizer``). ``--steps`` picks them by short name (``empty``, ``tco``) with
-their default settings; ``--config`` takes the list ``postprocess`` of an mmdet3d config.
+``TrackCoherenceOptimizer``). ``--config`` takes the list ``postprocess`` of an mmdet3d
+config; ``--steps`` picks steps by short name (``empty``, ``tco``): the config's step of that
+type with ``--config``, else the step's default settings.
 Resumable: a sequence whose output was written with the same steps, ``--gt-base`` and input
 file is skipped (``--overwrite`` redoes it). One worker process per sequence (``--workers``),
 a progress bar counts sequences; ``--json`` writes per-class counts (boxes removed, tracks
@@ -39,9 +40,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
     parser.add_argument('--seq-root', required=True, help='directory of the sequences')
     parser.add_argument('--out', required=True)
-    src = parser.add_mutually_exclusive_group(required=True)
-    src.add_argument('--config', help='mmdet3d config with a `postprocess` list of steps')
-    src.add_argument('--steps', help=f'comma-separated short names: {", ".join(SHORT)}')
+    parser.add_argument('--config', help='mmdet3d config with a `postprocess` list of steps')
+    parser.add_argument('--steps', help=f'comma-separated short names: {", ".join(SHORT)}; '
+                        'with --config, those of its steps (in this order), else defaults')
     parser.add_argument('--gt-base', action='store_true',
                         help='TCO: one GT box per track from the sequence GT (semi-automatic)')
     parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
@@ -51,19 +52,32 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def load_steps(args) -> list:
-    """The step configs from ``--config`` or ``--steps``."""
+    """The step configs from ``--config`` and/or ``--steps``."""
+    if not args.config and not args.steps:
+        raise SystemExit('give --config (its `postprocess` steps) and/or --steps')
+    configured = None
     if args.config:
         from mmengine.config import Config
         cfg = Config.fromfile(args.config)
-        steps = cfg.get('postprocess')
-        if not steps:
+        configured = [dict(s) for s in cfg.get('postprocess') or []]
+        if not configured:
             raise SystemExit(f'--config {args.config}: no `postprocess` list of steps')
-        return [dict(s) for s in steps]
+        if not args.steps:
+            return configured
     names = [s.strip() for s in args.steps.split(',') if s.strip()]
     bad = [n for n in names if n not in SHORT]
     if bad or not names:
         raise SystemExit(f'--steps: unknown {bad or names}; choose from {sorted(SHORT)}')
-    return [dict(SHORT[n]) for n in names]
+    if configured is None:
+        return [dict(SHORT[n]) for n in names]
+    out = []
+    for n in names:
+        match = [s for s in configured if s['type'] == SHORT[n]['type']]
+        if not match:
+            raise SystemExit(f'--steps {n}: --config {args.config} has no '
+                             f'{SHORT[n]["type"]} step')
+        out.append(match[0])
+    return out
 
 
 def fingerprint(steps: list, gt_base: bool, in_path: str) -> str:
@@ -112,6 +126,7 @@ def process_one(job) -> dict:
             res = step.run(trackset, seq, base_boxes=bases)
             trackset = res.trackset
             info.update(tracks=len(res.results), given_boxes=len(bases),
+                        track_frames=sum(len(r.boxes) for r in res.results.values()),
                         registered=sum(int(r.reference_row >= 0) for r in res.results.values()),
                         frames_accepted=sum(int(r.accepted.sum()) for r in res.results.values()))
         else:

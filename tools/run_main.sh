@@ -11,8 +11,10 @@
 #   4. train the track-centric refiner on the train split (configs/synthetic/
 #      ctrl_refiner_synthetic.py; reused when its final checkpoint exists, REFINER_RETRAIN=1
 #      trains again);
-#   5. per evaluation split (val, then test): refine, one all-stages table, the refiner's
-#      quality targets;
+#   5. per evaluation split (val, then test): refine; post-process (issue 12): refine again
+#      with Track TTA (double flip), remove empty boxes, TCO automatic and with one GT box per
+#      track (the semi-automatic setting); one all-stages table, the refiner's quality
+#      targets and the post-processing targets (benchmarks/bench_postprocess.py);
 #   6. the refiner's speed benchmark.
 # Val is for choosing; test is reported. BENCH=bench_v1 DETECTOR=waymo_offline reproduces the
 # v1 world and detector (WORK=work_dirs/main/waymo_offline_tracks);
@@ -97,10 +99,27 @@ else
 fi
 for SPLIT in val test; do
   echo "[main] 5/6 $SPLIT split: refine, score every stage, table -> $WORK/*/$SPLIT"
+  T0=$SECONDS
   # shellcheck disable=SC2046
   OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" \
     --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined/$SPLIT"
-  for STAGE in refined smoothed rescored smoothed_rescored; do
+  REFINE_S=$((SECONDS - T0))
+  echo "[main] 5/6 $SPLIT split: Track TTA (4 views), empty-box removal, TCO -> $WORK/post_*/$SPLIT"
+  T0=$SECONDS
+  # shellcheck disable=SC2046
+  OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" --tta \
+    --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined_tta/$SPLIT"
+  echo "{\"refine_s\": $REFINE_S, \"tta_s\": $((SECONDS - T0))}" > "$WORK/refined_tta/${SPLIT}_time.json"
+  SEQS="$SYNTH/$BENCH/$SPLIT"
+  $PY tools/postprocess.py "$WORK/refined_tta/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
+    --steps empty --out "$WORK/post_empty/$SPLIT" --json "$WORK/post_empty/${SPLIT}_stats.json"
+  $PY tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
+    --steps tco --out "$WORK/post_tco/$SPLIT" --json "$WORK/post_tco/${SPLIT}_stats.json"
+  $PY tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
+    --steps tco --gt-base --out "$WORK/post_tco_gt/$SPLIT" \
+    --json "$WORK/post_tco_gt/${SPLIT}_stats.json"
+  for STAGE in refined smoothed rescored smoothed_rescored refined_tta post_empty post_tco \
+      post_tco_gt; do
     $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/$STAGE/$SPLIT" \
       --json "$WORK/$STAGE/${SPLIT}_eval.json" --title "$STAGE, bench $SPLIT" >/dev/null
   done
@@ -111,7 +130,12 @@ for SPLIT in val test; do
     --stage "smoothing=$WORK/smoothed/${SPLIT}_eval.json" \
     --stage "rescoring=$WORK/rescored/${SPLIT}_eval.json" \
     --stage "smoothing + rescoring=$WORK/smoothed_rescored/${SPLIT}_eval.json" \
-    --stage "refined=$WORK/refined/${SPLIT}_eval.json" | tee "$WORK/table_$SPLIT.txt"
+    --stage "refined=$WORK/refined/${SPLIT}_eval.json" \
+    --stage "+ TTA=$WORK/refined_tta/${SPLIT}_eval.json" \
+    --stage "+ empty removal=$WORK/post_empty/${SPLIT}_eval.json" \
+    --stage "+ TCO (auto)=$WORK/post_tco/${SPLIT}_eval.json" \
+    --stage "+ TCO (one GT box)=$WORK/post_tco_gt/${SPLIT}_eval.json" \
+    | tee "$WORK/table_$SPLIT.txt"
   echo "[main] refiner targets on $SPLIT (they are stated for test)"
   $PY benchmarks/bench_refiner.py quality --tracks "$WORK/tracks/${SPLIT}_eval.json" \
     --refined "$WORK/refined/${SPLIT}_eval.json" \
@@ -119,6 +143,14 @@ for SPLIT in val test; do
     --baseline "rescoring=$WORK/rescored/${SPLIT}_eval.json" \
     --baseline "smoothing + rescoring=$WORK/smoothed_rescored/${SPLIT}_eval.json" \
     | tail -4 || echo "[main] (refiner quality targets missed on $SPLIT; see above)"
+  echo "[main] post-processing targets on $SPLIT"
+  $PY benchmarks/bench_postprocess.py --refined "$WORK/refined/${SPLIT}_eval.json" \
+    --tta "$WORK/refined_tta/${SPLIT}_eval.json" --empty "$WORK/post_empty/${SPLIT}_eval.json" \
+    --tco-auto "$WORK/post_tco/${SPLIT}_eval.json" \
+    --tco-gt "$WORK/post_tco_gt/${SPLIT}_eval.json" \
+    --tco-stats "$WORK/post_tco/${SPLIT}_stats.json" \
+    --tta-time "$WORK/refined_tta/${SPLIT}_time.json" | tee "$WORK/post_$SPLIT.txt" \
+    || echo "[main] (post-processing targets missed on $SPLIT; see above)"
 done
 echo "[main] 6/6 refiner speed"
 $PY benchmarks/bench_refiner.py speed "$CONFIG" "$CKPT" \

@@ -14,8 +14,9 @@ see :func:`~ctrl_plugin.postprocess.box_points.crop_track_points`). Steps:
 2. sizes: every box takes the base box's ``(l, w, h)`` (quasi-rigid objects), centres and
    headings stay;
 3. shapes: the points inside each size-aligned box grown by ``height_margin`` in height
-   (split equally below and above; the paper grows the height only, ``xy_margin`` optionally
-   grows length and width), frames with more than ``min_points`` points;
+   (``margin_below`` of it below the bottom, the rest on top; the paper grows the height
+   only, ``xy_margin`` optionally grows length and width), frames with more than
+   ``min_points`` points;
 4. sparse pose graph: node i = shape P_i with pose M_i (P_i's canonical coordinates → the
    reference shape's), initialised to identity (the boxes are the prior); edges from each
    usable frame to the next ``k`` usable frames (so each has up to k before and k after),
@@ -25,9 +26,12 @@ see :func:`~ctrl_plugin.postprocess.box_points.crop_track_points`). Steps:
    frame (else the usable frame with most points);
 6. gate: ``Q_i = mean(CD(i, i−1), CD(i, i+1))`` over its usable neighbours, Chamfer distance
    ``CD`` (mean nearest-neighbour distance, both ways) of the shapes placed by their poses;
-   the optimised pose is kept only where ``Q_i − Q'_i > 0`` (identity otherwise);
-7. boxes: the reference box seen from frame i is ``M_i⁻¹``: its translation moves the box
-   centre (in box coordinates, all three axes) and its rotation's yaw turns the heading.
+   the optimised pose is kept only where ``Q_i − Q'_i > 0`` (identity otherwise) and, ours,
+   where it moves the box by at most ``max_translation`` / ``max_rotation``;
+7. boxes: the reference box seen from frame i is ``M_i⁻¹ · A``: its translation moves the box
+   centre (in box coordinates, all three axes) and its rotation's yaw turns the heading;
+   ``A`` is the identity with a given base box (and with ``anchor='base'``), else the median
+   placement of the track (``anchor='median'``, see :class:`TCOSettings`).
 
 A track with fewer than 2 usable frames is returned unchanged (only a given base box
 replaces its row: it is the annotation).
@@ -38,6 +42,8 @@ from typing import List, NamedTuple, Optional
 
 import numpy as np
 
+from .track_tta import circular_median
+
 
 @dataclass(frozen=True)
 class TCOSettings:
@@ -47,6 +53,9 @@ class TCOSettings:
         k: forward (and so backward) neighbours of each frame in the pose graph (paper 10).
         min_points: a frame is registered only with more than this many points (paper 60).
         height_margin: metres added to the box height to crop a shape (paper 1 m).
+        margin_below: the part of ``height_margin`` added below the box bottom, metres (the
+            rest goes on top). 0 by default: the ground under an object is sampled in the
+            sensor's rings, not on the object, and pulls ICP along with the ego.
         xy_margin: metres added to the box length and width to crop a shape (paper: 0, the
             height only; a margin keeps the parts of the object that a shifted box cuts off,
             which otherwise pull ICP towards the box — chosen on val, see README).
@@ -61,11 +70,29 @@ class TCOSettings:
             0.045 m in 3.8 s).
         edge_prune_threshold: open3d's line-process threshold for loop-closure edges.
         align_sizes: step 2 (False keeps each box's own size).
+        max_translation: metres; an optimised pose that moves its box further is rejected
+            (ours, not the paper's: partial views seen from a passing sensor let the pose
+            graph drift as a whole, which the neighbours-only quality gate cannot see).
+        max_rotation: radians; the same bound for the heading change.
+        anchor: where the registered track is placed without a given base box: ``'base'``
+            (the paper: the base frame's box) or ``'median'`` (ours, default: the median over
+            the frames that pass the quality gate of where each frame's own box puts the
+            object in the reference's coordinates — the box errors average out instead of
+            the base box's error being copied to every frame). With a given base box the
+            track is always placed by it.
+        icp: the ICP of the edges: ``'point_to_point'`` (the paper), ``'point_to_plane'``
+            or ``'generalized'`` (open3d's generalized ICP, plane-to-plane: robust to the
+            scan-line pattern of sparse LiDAR shapes); normals / covariances from the 20
+            nearest points within 0.5 m.
+        reference_gate: also require (ours) that the optimised pose brings the shape closer
+            (Chamfer) to the reference shape, not only to its neighbours: a drift of the whole
+            chain passes the neighbours' test.
     """
 
     k: int = 10
     min_points: int = 60
     height_margin: float = 1.0
+    margin_below: float = 0.0
     xy_margin: float = 0.0
     max_correspondence: float = 2.0
     icp_iterations: int = 30
@@ -74,6 +101,11 @@ class TCOSettings:
     voxel_size: float = 0.3
     edge_prune_threshold: float = 0.25
     align_sizes: bool = True
+    max_translation: float = 0.5
+    max_rotation: float = 0.15
+    anchor: str = 'median'
+    icp: str = 'point_to_point'
+    reference_gate: bool = False
 
     def __post_init__(self) -> None:
         if self.k < 1 or self.min_points < 0 or self.icp_iterations < 1:
@@ -81,7 +113,15 @@ class TCOSettings:
                              f'>= 1, got {self}')
         if self.max_shape_points < 0:
             raise ValueError(f'TCOSettings: max_shape_points must be >= 0, got {self}')
-        for name in ('height_margin', 'xy_margin', 'max_correspondence', 'voxel_size',
+        if self.icp not in ('point_to_point', 'point_to_plane', 'generalized'):
+            raise ValueError(f"TCOSettings.icp: 'point_to_point', 'point_to_plane' or "
+                             f"'generalized', got {self.icp!r}")
+        if self.anchor not in ('base', 'median'):
+            raise ValueError(f"TCOSettings.anchor: 'base' or 'median', got {self.anchor!r}")
+        if self.margin_below > self.height_margin:
+            raise ValueError(f'TCOSettings: margin_below must be <= height_margin, got {self}')
+        for name in ('height_margin', 'margin_below', 'xy_margin', 'max_translation',
+                     'max_rotation', 'max_correspondence', 'voxel_size',
                      'icp_tolerance'):
             v = getattr(self, name)
             if not math.isfinite(v) or v < 0 or (name == 'max_correspondence' and v == 0):
@@ -114,11 +154,16 @@ def rebase_points(points: np.ndarray, box_from: np.ndarray, box_to: np.ndarray) 
     return (world - c_to) @ _rot_z(box_to[6])
 
 
-def _inside(points: np.ndarray, size: np.ndarray, height_margin: float,
-            xy_margin: float = 0.0) -> np.ndarray:
-    half = np.array([size[0] / 2 + xy_margin / 2, size[1] / 2 + xy_margin / 2,
-                     size[2] / 2 + height_margin / 2])
-    return points[(np.abs(points) <= half).all(1)]
+def _inside(points: np.ndarray, size: np.ndarray, settings: 'TCOSettings',
+            xy: bool = True) -> np.ndarray:
+    """Points (box coordinates, centre origin) inside the box of ``size`` grown as the
+    settings say (``xy=False``: height margins only)."""
+    grow = settings.xy_margin / 2 if xy else 0.0
+    half = np.array([size[0] / 2 + grow, size[1] / 2 + grow])
+    low = -size[2] / 2 - settings.margin_below
+    high = size[2] / 2 + settings.height_margin - settings.margin_below
+    keep = (np.abs(points[:, :2]) <= half).all(1) & (points[:, 2] >= low) & (points[:, 2] <= high)
+    return points[keep]
 
 
 def _cloud(points: np.ndarray, settings: 'TCOSettings'):
@@ -130,6 +175,10 @@ def _cloud(points: np.ndarray, settings: 'TCOSettings'):
     if cap and len(pc.points) > cap:
         keep = np.sort(np.random.default_rng(0).choice(len(pc.points), cap, replace=False))
         pc = pc.select_by_index(keep.tolist())
+    if settings.icp != 'point_to_point':   # local surface normals / covariances
+        pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=0.5, max_nn=20))
+        if settings.icp == 'generalized':
+            pc.estimate_covariances(o3d.geometry.KDTreeSearchParamHybrid(radius=0.5, max_nn=20))
     return pc
 
 
@@ -150,6 +199,22 @@ def _quality(clouds: list, poses: List[np.ndarray]) -> np.ndarray:
     return q
 
 
+def _icp(source, target, settings: 'TCOSettings', criteria):
+    """One ICP of open3d by ``settings.icp``, from the identity (the boxes' prior)."""
+    import open3d as o3d
+    reg = o3d.pipelines.registration
+    dist = settings.max_correspondence
+    if settings.icp == 'generalized':
+        return reg.registration_generalized_icp(
+            source, target, dist, np.eye(4),
+            reg.TransformationEstimationForGeneralizedICP(), criteria)
+    if settings.icp == 'point_to_plane':
+        return reg.registration_icp(source, target, dist, np.eye(4),
+                                    reg.TransformationEstimationPointToPlane(), criteria)
+    return reg.registration_icp(source, target, dist, np.eye(4),
+                                reg.TransformationEstimationPointToPoint(), criteria)
+
+
 def register_shapes(clouds: list, reference: int, settings: TCOSettings) -> List[np.ndarray]:
     """Poses ``M_i`` (4 × 4, shape i → reference shape) of open3d clouds in time order by the
     sparse pose graph of steps 4–5 (module doc); the reference pose is the identity."""
@@ -158,14 +223,12 @@ def register_shapes(clouds: list, reference: int, settings: TCOSettings) -> List
     graph = reg.PoseGraph()
     for _ in clouds:
         graph.nodes.append(reg.PoseGraphNode(np.eye(4)))
-    est = reg.TransformationEstimationPointToPoint()
     crit = reg.ICPConvergenceCriteria(relative_fitness=settings.icp_tolerance,
                                       relative_rmse=settings.icp_tolerance,
                                       max_iteration=settings.icp_iterations)
     for a in range(len(clouds)):
         for b in range(a + 1, min(a + settings.k, len(clouds) - 1) + 1):
-            icp = reg.registration_icp(clouds[a], clouds[b], settings.max_correspondence,
-                                       np.eye(4), est, crit)
+            icp = _icp(clouds[a], clouds[b], settings, crit)
             info = reg.get_information_matrix_from_point_clouds(
                 clouds[a], clouds[b], settings.max_correspondence, icp.transformation)
             graph.edges.append(reg.PoseGraphEdge(a, b, icp.transformation, info,
@@ -205,6 +268,7 @@ def optimize_track_coherence(boxes_world: np.ndarray, shapes: List[np.ndarray],
     shapes = [np.asarray(s, np.float64).reshape(-1, 3) for s in shapes]
     if any(not np.isfinite(s).all() for s in shapes):
         raise ValueError('TCO: shape points contain NaN or inf')
+    has_base_box = base_box is not None
     if base_box is not None:
         if base_row is None or not 0 <= base_row < n:
             raise ValueError(f'TCO: base_box needs a base_row in [0, {n}), got {base_row}')
@@ -216,7 +280,7 @@ def optimize_track_coherence(boxes_world: np.ndarray, shapes: List[np.ndarray],
     nan = np.full(n, np.nan)
     if n == 0:
         return TCOResult(boxes, -1, -1, np.zeros(0, bool), np.zeros(0, bool), nan, nan)
-    counts = np.array([len(_inside(s, b[3:6], settings.height_margin))
+    counts = np.array([len(_inside(s, b[3:6], settings, xy=False))
                        for s, b in zip(shapes, boxes)])
     if base_row is None:
         base_row = int(np.argmax(counts))
@@ -227,8 +291,7 @@ def optimize_track_coherence(boxes_world: np.ndarray, shapes: List[np.ndarray],
         centre_z = boxes[:, 2] + boxes[:, 5] / 2
         boxes[:, 3:6] = boxes[base_row, 3:6]
         boxes[:, 2] = centre_z - boxes[:, 5] / 2
-    crops = [_inside(s, b[3:6], settings.height_margin, settings.xy_margin)
-             for s, b in zip(shapes, boxes)]
+    crops = [_inside(s, b[3:6], settings) for s, b in zip(shapes, boxes)]
     usable = np.array([len(c) > settings.min_points for c in crops])
     rows = np.flatnonzero(usable)
     if len(rows) < 2:
@@ -239,15 +302,30 @@ def optimize_track_coherence(boxes_world: np.ndarray, shapes: List[np.ndarray],
     poses = register_shapes(clouds, ref, settings)
     before = _quality(clouds, [np.eye(4)] * len(rows))
     after = _quality(clouds, poses)
-    keep = before - after > 0
-    keep[ref] = False
+    gate = before - after > 0
+    if settings.reference_gate:        # ours: the shape must also come closer to the reference
+        import copy
+        placed = [copy.deepcopy(c).transform(p) for c, p in zip(clouds, poses)]
+        gate &= np.array([chamfer(placed[j], clouds[ref]) < chamfer(clouds[j], clouds[ref])
+                          for j in range(len(clouds))])
+    gate[ref] = True
+    anchor = np.eye(4)
+    if settings.anchor == 'median' and not has_base_box:
+        # where each passing frame's own box puts the object, in the reference's coordinates
+        anchor[:3, 3] = np.median([poses[j][:3, 3] for j in np.flatnonzero(gate)], axis=0)
+        yaw = circular_median(np.array([math.atan2(poses[j][1, 0], poses[j][0, 0])
+                                        for j in np.flatnonzero(gate)]))
+        anchor[:3, :3] = _rot_z(float(yaw))
+    corr = [np.linalg.inv(p) @ anchor for p in poses]   # the object in each box's coordinates
+    shift = np.array([np.linalg.norm(m[:3, 3]) for m in corr])
+    dyaw = np.array([math.atan2(m[1, 0], m[0, 0]) for m in corr])
+    keep = gate & (shift <= settings.max_translation) & (np.abs(dyaw) <= settings.max_rotation)
+    if np.array_equal(anchor, np.eye(4)):
+        keep[ref] = False                           # the reference box itself stays
     q_before, q_after, accepted = nan.copy(), nan.copy(), np.zeros(n, bool)
     q_before[rows], q_after[rows], accepted[rows] = before, after, keep
     for j in np.flatnonzero(keep):
         r = rows[j]
-        inv = np.linalg.inv(poses[j])
-        shift = _rot_z(boxes[r, 6]) @ inv[:3, 3]
-        boxes[r, :3] += shift                      # bottom z moves with the centre
-        dyaw = math.atan2(inv[1, 0], inv[0, 0])
-        boxes[r, 6] = (boxes[r, 6] + dyaw + math.pi) % (2 * math.pi) - math.pi
+        boxes[r, :3] += _rot_z(boxes[r, 6]) @ corr[j][:3, 3]   # bottom z moves with the centre
+        boxes[r, 6] = (boxes[r, 6] + dyaw[j] + math.pi) % (2 * math.pi) - math.pi
     return TCOResult(boxes, base_row, int(rows[ref]), usable, accepted, q_before, q_after)

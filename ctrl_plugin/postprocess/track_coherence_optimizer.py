@@ -31,6 +31,8 @@ class TrackCoherenceOptimizer:
         k: pose-graph neighbours before/after each frame (paper 10).
         min_points: frames need more than this many points (paper 60).
         height_margin: metres added to box heights for cropping (paper 1).
+        margin_below: the part of it below the box bottom (0: all on top, see
+            :class:`~.tco.TCOSettings`).
         xy_margin: metres added to box lengths and widths for cropping (paper 0).
         max_correspondence: ICP correspondence distance, metres (paper 2).
         icp_iterations: ICP iterations per edge (at most).
@@ -39,6 +41,11 @@ class TrackCoherenceOptimizer:
         voxel_size: voxel down-sampling of the shapes before registration, metres (0: off).
         edge_prune_threshold: open3d loop-closure pruning threshold.
         align_sizes: align every size of a track to its base box.
+        max_translation: metres, larger box corrections are rejected (ours).
+        max_rotation: radians, larger heading corrections are rejected (ours).
+        anchor: ``'median'`` (ours) or ``'base'`` (paper), see :class:`~.tco.TCOSettings`.
+        icp: ``'point_to_point'`` (paper), ``'point_to_plane'`` or ``'generalized'``.
+        reference_gate: also gate on the Chamfer distance to the reference shape (ours).
         crop_margin: metres added to length, width and height of the (largest) box when the
             points are first cropped, so a given base box that sits beside the track's box
             still gets all its points (the exact crop is done in box coordinates).
@@ -46,11 +53,15 @@ class TrackCoherenceOptimizer:
 
     def __init__(self, *, classes: Seq[str] = ('Car', 'Cyclist'),
                  class_names: Seq[str] = CLASSES, k: int = 10, min_points: int = 60,
-                 height_margin: float = 1.0, xy_margin: float = 0.0,
+                 height_margin: float = 1.0, margin_below: float = 0.0,
+                 xy_margin: float = 0.0,
                  max_correspondence: float = 2.0, icp_iterations: int = 30,
                  icp_tolerance: float = 1e-4, max_shape_points: int = 512,
                  voxel_size: float = 0.3,
                  edge_prune_threshold: float = 0.25, align_sizes: bool = True,
+                 max_translation: float = 0.5, max_rotation: float = 0.15,
+                 anchor: str = 'median', icp: str = 'point_to_point',
+                 reference_gate: bool = False,
                  crop_margin: float = 1.0) -> None:
         unknown = set(classes) - set(class_names)
         if unknown:
@@ -58,12 +69,14 @@ class TrackCoherenceOptimizer:
                              f'class_names {list(class_names)}')
         self.labels = {list(class_names).index(c) for c in classes}
         self.settings = TCOSettings(k=k, min_points=min_points, height_margin=height_margin,
-                                    xy_margin=xy_margin,
+                                    margin_below=margin_below, xy_margin=xy_margin,
                                     max_correspondence=max_correspondence,
                                     icp_iterations=icp_iterations, icp_tolerance=icp_tolerance,
                                     max_shape_points=max_shape_points, voxel_size=voxel_size,
                                     edge_prune_threshold=edge_prune_threshold,
-                                    align_sizes=align_sizes)
+                                    align_sizes=align_sizes,
+                                    max_translation=max_translation, max_rotation=max_rotation,
+                                    anchor=anchor, icp=icp, reference_gate=reference_gate)
         if not np.isfinite(crop_margin) or crop_margin < 0:
             raise ValueError(f'TrackCoherenceOptimizer: crop_margin must be >= 0, got '
                              f'{crop_margin}')
@@ -76,7 +89,7 @@ class TrackCoherenceOptimizer:
             sizes = np.vstack([sizes, base.box[3:6]])
         size = sizes.max(0) + self.crop_margin
         size[:2] += self.settings.xy_margin
-        size[2] += self.settings.height_margin
+        size[2] += 2 * self.settings.height_margin  # centred: covers either side
         out = track.boxes_world.copy()
         centre_z = out[:, 2] + out[:, 5] / 2
         out[:, 3:6] = size

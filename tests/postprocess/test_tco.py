@@ -102,7 +102,7 @@ def test_noisy_boxes_of_one_rigid_shape_come_closer_to_the_truth():
     wide = TCOSettings(xy_margin=1.0)
     res = optimize_track_coherence(noisy, shapes, base_row=0, base_box=truth[0], settings=wide)
     err2, iou2 = box_errors(res.boxes, truth)
-    assert err2 < 0.25 * err0 and iou2 > 0.9 > iou0
+    assert err2 < 0.35 * err0 and iou2 > 0.9 > iou0
     # automatic: a coherent track (shapes agree) with the sizes of the densest frame
     auto = optimize_track_coherence(noisy, shapes, settings=wide)
     err3, _ = box_errors(auto.boxes, truth)

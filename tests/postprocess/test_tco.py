@@ -167,3 +167,39 @@ def test_registered_optimizer_on_a_written_sequence(tmp_path):
     assert len(auto) == 2
     with pytest.raises(ValueError, match='not in class_names'):
         TrackCoherenceOptimizer(classes=['Truck'])
+
+
+def test_shape_picture_before_after_and_gt(tmp_path):
+    """tools/plot_tco_shapes.py draws the stacked shapes of a track before / after TCO and by
+    its GT boxes; the TCO boxes stack the rigid shape tighter than the noisy ones."""
+    import importlib.util
+    from pathlib import Path
+
+    from ctrl_plugin.postprocess import crop_track_points
+    from ctrl_plugin.visualization.shapes import stack_shapes
+    seq, ts, truth, noisy = write_track_sequence(tmp_path)
+    tco = TrackCoherenceOptimizer(xy_margin=1.0)
+    out = tco.run(ts, seq, base_boxes=gt_base_boxes(ts, seq)).trackset
+    for name, t in (('before', ts), ('after', out)):
+        (tmp_path / name).mkdir()
+        t.save(tmp_path / name / 'tco.npz')
+
+    dense = car_shape(n=20000, seed=99)
+
+    def spread(trackset):   # mean distance of the stacked shape to the true surface
+        from scipy.spatial import cKDTree
+        crops = crop_track_points(TrackSet('tco', trackset.tracks[:1], 20), seq)['car']
+        pts = stack_shapes(crops.points)
+        pts = pts[pts[:, 2] > -0.78]          # not the ground under the car
+        return float(cKDTree(dense).query(pts)[0].mean())
+    assert spread(out) < 0.6 * spread(ts)
+    repo = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location('plot_tco_shapes',
+                                                  repo / 'tools' / 'plot_tco_shapes.py')
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    png = tmp_path / 'shapes.png'
+    assert tool.main(['--seq-root', str(tmp_path / 'seqs'), '--sequence', 'tco', '--before',
+                      str(tmp_path / 'before'), '--after', str(tmp_path / 'after'), '--out',
+                      str(png), '--tracks', '1']) == 0
+    assert png.stat().st_size > 10000

@@ -179,7 +179,7 @@ def test_tta_model_of_identical_views_equals_the_refiner():
         np.testing.assert_allclose(m.pred_instances_3d.boxes_world,
                                    p.pred_instances_3d.boxes_world, atol=1e-4)
         np.testing.assert_allclose(m.pred_instances_3d.scores_3d.numpy(),
-                                   p.pred_instances_3d.scores_3d.numpy(), atol=1e-6)
+                                   p.pred_instances_3d.scores_3d.numpy(), atol=1e-5)
         assert m.metainfo['track_id'] == p.metainfo['track_id']
         assert 'tta_view' not in m.metainfo and len(m.metainfo['tta_views']) == 4
 

@@ -20,6 +20,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('config', help='test config file path')
     parser.add_argument('checkpoint', help='checkpoint file')
     parser.add_argument('--work-dir', help='the dir to save logs and metrics')
+    parser.add_argument('--allow-partial-load', action='store_true',
+                        help='load a checkpoint whose keys or shapes do not all match the '
+                        'model (default: refuse, naming the keys)')
     parser.add_argument('--tta', action='store_true',
                         help='test-time augmentation: cfg.tta_model wraps cfg.model, '
                         'cfg.tta_pipeline replaces the test pipeline')
@@ -46,10 +49,16 @@ def main(argv=None) -> dict:
     args = parse_args(argv)
     cfg = load_config(args.config, work_dir=args.work_dir, cfg_options=args.cfg_options,
                       launcher=args.launcher)
-    cfg.load_from = args.checkpoint
     if args.tta:
         enable_tta(cfg)
+    cfg.load_from = None          # loaded below, strictly
     runner = Runner.from_cfg(cfg)
+    try:
+        runner.load_checkpoint(args.checkpoint, strict=not args.allow_partial_load)
+    except RuntimeError as err:
+        raise SystemExit(f'checkpoint {args.checkpoint} does not fit the model of '
+                         f'{args.config} (--allow-partial-load to load it anyway, with a '
+                         f'warning):\n{err}') from None
     return runner.test()
 
 

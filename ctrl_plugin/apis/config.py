@@ -15,12 +15,41 @@ def load_config(path: str, *, work_dir: Optional[str] = None,
     cfg = Config.fromfile(path)
     cfg.launcher = launcher
     if cfg_options is not None:
+        before = _max_epochs(cfg)
         cfg.merge_from_dict(cfg_options)
+        after = _max_epochs(cfg)
+        if (before is not None and after is not None and after != before
+                and not any(k.startswith('param_scheduler') for k in cfg_options)):
+            follow_max_epochs(cfg, before, after)
     if work_dir is not None:
         cfg.work_dir = work_dir
     elif cfg.get('work_dir', None) is None:
         cfg.work_dir = osp.join('./work_dirs', osp.splitext(osp.basename(path))[0])
     return cfg
+
+
+def _max_epochs(cfg: Config) -> Optional[int]:
+    train_cfg = cfg.get('train_cfg') or {}
+    return train_cfg.get('max_epochs')
+
+
+def follow_max_epochs(cfg: Config, before: int, after: int) -> List[int]:
+    """Stretch the epoch-based schedulers that ended at the old ``max_epochs`` to the new one
+    (a ``--cfg-options train_cfg.max_epochs=N`` would otherwise leave e.g. the one-cycle lr at
+    its floor for the extra epochs); returns the indices of the schedulers changed. A
+    command line that also sets ``param_scheduler`` keeps its own schedule."""
+    from mmengine.logging import print_log
+    scheds = cfg.get('param_scheduler') or []
+    scheds = [scheds] if isinstance(scheds, dict) else list(scheds)
+    changed = []
+    for i, sched in enumerate(scheds):
+        if sched.get('by_epoch', True) and sched.get('end') == before:
+            sched['end'] = after
+            changed.append(i)
+    if changed:
+        print_log(f'train_cfg.max_epochs {before} -> {after}: param_scheduler {changed} now '
+                  f'end at epoch {after}', logger='current')
+    return changed
 
 
 def parse_runner_args(parser: argparse.ArgumentParser,

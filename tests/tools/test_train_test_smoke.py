@@ -3,6 +3,7 @@ import importlib.util
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ctrl_plugin.structures import TrackSet
 
@@ -38,6 +39,11 @@ def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
     assert len(refined) >= 1 and refined.num_frames == 12
     check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path)
     check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work)
+    # a checkpoint of another model is refused (strict load), unless asked for
+    other = str(REPO / 'configs' / 'synthetic' / 'ctrl_refiner_synthetic.py')
+    with pytest.raises(SystemExit, match='does not fit the model'):
+        load_tool('test').main([other, str(ckpt), '--work-dir', str(work), '--cfg-options',
+                                *opts])
 
 
 def check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work):

@@ -19,6 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from mmengine.utils import ProgressBar
 
+from ctrl_plugin.utils.cli import non_negative_float, positive_int
 from ctrl_plugin.utils.processes import die_with_parent
 
 
@@ -29,12 +30,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--tracks', required=True, help='directory of <sequence>.npz TrackSets')
     parser.add_argument('--out', required=True)
     parser.add_argument('--split', default='train')
-    parser.add_argument('--extra-width', type=float, default=2.0,
+    parser.add_argument('--extra-width', type=non_negative_float, default=2.0,
                         help='total expansion of l, w, h for the crop, metres')
-    parser.add_argument('--max-points', type=int, default=1024)
+    parser.add_argument('--max-points', type=positive_int, default=1024)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--no-gt', action='store_true')
-    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--workers', type=positive_int, default=min(2, os.cpu_count() or 1))
     parser.add_argument('--overwrite', action='store_true')
     return parser.parse_args(argv)
 

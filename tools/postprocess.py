@@ -28,6 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from mmengine.utils import ProgressBar
 
+from ctrl_plugin.utils.cli import positive_int
 from ctrl_plugin.utils.processes import die_with_parent
 
 SHORT = {'empty': dict(type='EmptyBoxRemover', min_points=1),
@@ -45,7 +46,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                         'with --config, those of its steps (in this order), else defaults')
     parser.add_argument('--gt-base', action='store_true',
                         help='TCO: one GT box per track from the sequence GT (semi-automatic)')
-    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--workers', type=positive_int, default=min(2, os.cpu_count() or 1))
     parser.add_argument('--overwrite', action='store_true')
     parser.add_argument('--json', help='write counts and timings here')
     return parser.parse_args(argv)

@@ -10,6 +10,7 @@ import sys
 
 from ctrl_plugin.postprocess import smooth_trackset
 from ctrl_plugin.structures import TrackSet
+from ctrl_plugin.utils.cli import positive_int
 
 
 def main(argv=None) -> int:
@@ -17,7 +18,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
     parser.add_argument('--out', required=True)
-    parser.add_argument('--window', type=int, default=5, help='boxes per moving window')
+    parser.add_argument('--window', type=positive_int, default=5, help='boxes per moving window')
     args = parser.parse_args(argv)
     names = sorted(f for f in os.listdir(args.tracks) if f.endswith('.npz'))
     if not names:

@@ -21,6 +21,7 @@ from ctrl_plugin.data.synthetic import (
     sequence_name,
     sequence_up_to_date,
 )
+from ctrl_plugin.utils.cli import positive_int
 from ctrl_plugin.utils.processes import die_with_parent
 
 
@@ -30,8 +31,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--preset', default='bench', choices=sorted(PRESETS))
     parser.add_argument('--out', default='data/synthetic')
     parser.add_argument('--splits', nargs='*', help='default: all splits of the preset')
-    parser.add_argument('--frames', type=int, help='override frames per sequence')
-    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--frames', type=positive_int, help='override frames per sequence')
+    parser.add_argument('--workers', type=positive_int, default=min(2, os.cpu_count() or 1))
     parser.add_argument('--overwrite', action='store_true')
     return parser.parse_args(argv)
 

@@ -19,6 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from mmengine.utils import ProgressBar
 
+from ctrl_plugin.utils.cli import positive_int
 from ctrl_plugin.utils.processes import die_with_parent
 
 
@@ -28,7 +29,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('detections', help='directory of <sequence>.npz detections')
     parser.add_argument('--seq-root', required=True, help='directory of the sequences')
     parser.add_argument('--out', required=True)
-    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument('--workers', type=positive_int, default=min(2, os.cpu_count() or 1))
     parser.add_argument('--overwrite', action='store_true')
     parser.add_argument('--no-fill', action='store_true', help='do not fill gaps')
     parser.add_argument('--no-extend', action='store_true', help='no forward extension')

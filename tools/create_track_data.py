@@ -70,8 +70,12 @@ def main(argv=None) -> int:
     manifest_path = os.path.join(args.out, 'manifest.json')
     old = {}
     if os.path.isfile(manifest_path):
-        with open(manifest_path) as fh:
-            old = {e['name']: e for e in json.load(fh)['sequences']}
+        from ctrl_plugin.trackdata import read_manifest
+        try:
+            old = {e['name']: e for e in read_manifest(manifest_path)['sequences']}
+        except ValueError as err:
+            if not args.overwrite:
+                raise SystemExit(f'{err}; rerun with --overwrite to rebuild the split') from None
     kw = dict(extra_width=args.extra_width, max_points=args.max_points, seed=args.seed,
               with_gt=not args.no_gt)
     jobs, entries = [], {}

@@ -14,7 +14,6 @@ pipeline) is a dict, everything in the track's reference pose (ego frame of its 
 ``gt_boxes`` …      (training) ``gt_boxes (G, 7)``, ``gt_frame``, ``gt_labels``, ``gt_track``
 ==================  ==========================================================================
 """
-import json
 import os
 from collections import OrderedDict
 from typing import Dict, List, Optional
@@ -25,7 +24,7 @@ from mmdet3d.registry import DATASETS
 from mmengine.dataset import BaseDataset
 from mmengine.registry import DefaultScope
 
-from ..trackdata import TrackDatabase
+from ..trackdata import TrackDatabase, read_manifest
 
 CLASSES = ('Car', 'Pedestrian', 'Cyclist')
 
@@ -83,11 +82,10 @@ class TrackDataset(BaseDataset):
 
     def load_data_list(self) -> List[dict]:
         """One entry per (track, piece), repeated per class in training."""
-        if not os.path.isfile(self.ann_file):
-            raise FileNotFoundError(f'TrackDataset: manifest {self.ann_file} does not exist '
-                                    '(build it with tools/create_track_data.py)')
-        with open(self.ann_file) as fh:
-            manifest = json.load(fh)
+        try:
+            manifest = read_manifest(self.ann_file)
+        except (FileNotFoundError, ValueError) as err:
+            raise type(err)(f'TrackDataset: {err}') from err
         root = os.path.dirname(os.path.abspath(self.ann_file))
         out = []
         rng = np.random.default_rng(self.sample_seed)

@@ -36,3 +36,4 @@ def test_tools_refuse_out_of_range_options(tool, argv, option, capsys):
     with pytest.raises(SystemExit) as exc:
         module.main(argv)
     assert exc.value.code == 2 and option in capsys.readouterr().err
+

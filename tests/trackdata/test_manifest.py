@@ -1,0 +1,33 @@
+"""The track-database manifest reader: corrupt or malformed manifests are named."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_corrupt_manifest_is_named(tmp_path):
+    from mmdet3d.registry import DATASETS
+
+    from ctrl_plugin.trackdata import read_manifest
+    bad = tmp_path / 'manifest.json'
+    bad.write_text('{"sequences": [')
+    with pytest.raises(ValueError, match=f'manifest {bad}: not valid JSON'):
+        read_manifest(bad)
+    with pytest.raises(ValueError, match='TrackDataset: manifest .*not valid JSON'):
+        DATASETS.build(dict(type='TrackDataset', ann_file=str(bad), test_mode=True))
+    bad.write_text('{"sequences": [{"name": "a"}]}')
+    with pytest.raises(ValueError, match=r'sequences\[0\]\.file: missing'):
+        read_manifest(bad)
+    bad.write_text('[]')
+    with pytest.raises(ValueError, match='field "sequences"'):
+        read_manifest(bad)
+    spec = importlib.util.spec_from_file_location('ctd', REPO / 'tools' / 'create_track_data.py')
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    (tmp_path / 'tracks').mkdir()
+    (tmp_path / 'tracks' / 'x.npz').write_bytes(b'')
+    with pytest.raises(SystemExit, match='rerun with --overwrite'):
+        tool.main(['--seq-root', str(tmp_path), '--tracks', str(tmp_path / 'tracks'), '--out',
+                   str(tmp_path)])

@@ -53,3 +53,18 @@ def check_strictly_increasing(arr: np.ndarray, field: str) -> np.ndarray:
         raise ValueError(f'{field}: must be strictly increasing (sorted, unique); entry '
                          f'{pos + 1} ({arr[pos + 1]}) follows {arr[pos]}')
     return arr
+
+
+def as_labels(value, field: str) -> np.ndarray:
+    """Class indices as int64 ``(N,)``: integral (a float label like 1.7 is refused, not
+    truncated) and ``>= 0``."""
+    raw = np.asarray(value)
+    if raw.dtype.kind == 'f':
+        if not np.isfinite(raw).all() or (raw != np.round(raw)).any():
+            raise ValueError(f'{field}: class indices must be integers, got {raw[:5].tolist()}')
+    elif raw.dtype.kind not in 'iub' and raw.size:
+        raise ValueError(f'{field}: class indices must be integers, got dtype {raw.dtype}')
+    arr = as_array(raw, np.int64, field, 1)
+    if (arr < 0).any():
+        raise ValueError(f'{field}: negative class index {int(arr[arr < 0][0])}')
+    return arr

@@ -12,7 +12,7 @@ from typing import Dict, List, Union
 import numpy as np
 
 from ..utils.io import atomic_write
-from ._checks import as_array, check_boxes, check_finite, check_length
+from ._checks import as_array, as_labels, check_boxes, check_finite, check_length
 
 
 @dataclass
@@ -36,9 +36,12 @@ class FrameDetections:
         self.scores = check_finite(check_length(
             as_array(self.scores, np.float64, f'{self.field}.score', 1) if n else np.zeros(0),
             n, f'{self.field}.score'), f'{self.field}.score')
+        if (self.scores < 0).any():
+            raise ValueError(f'{self.field}.score: negative score '
+                             f'{float(self.scores[self.scores < 0][0])} (confidences are >= 0)')
         self.labels = check_length(
-            as_array(self.labels, np.int64, f'{self.field}.label', 1) if n else
-            np.zeros(0, np.int64), n, f'{self.field}.label')
+            as_labels(self.labels, f'{self.field}.label') if n else np.zeros(0, np.int64), n,
+            f'{self.field}.label')
 
     def __len__(self) -> int:
         return int(self.bboxes_3d.shape[0])
@@ -51,11 +54,22 @@ class FrameDetections:
 
 @dataclass
 class SequenceDetections:
-    """Detections of every frame of one sequence (``frames[i]`` is frame_idx ``i``)."""
+    """Detections of every frame of one sequence (``frames[i]`` is frame_idx ``i``).
+
+    Labels index ``metainfo['classes']`` (default ``Car, Pedestrian, Cyclist``); a label
+    outside it raises ``ValueError`` naming the frame."""
 
     sequence_name: str
     frames: List[FrameDetections]
     metainfo: Dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        classes = self.metainfo.get('classes', ('Car', 'Pedestrian', 'Cyclist'))
+        for i, f in enumerate(self.frames):
+            if len(f) and f.labels.max() >= len(classes):
+                raise ValueError(f'detections {self.sequence_name!r}: frame {i}: label '
+                                 f'{int(f.labels.max())} outside the {len(classes)} classes '
+                                 f'{list(classes)}')
 
     def __len__(self) -> int:
         return len(self.frames)

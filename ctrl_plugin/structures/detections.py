@@ -6,6 +6,7 @@ On disk: one ``.npz`` per sequence (``frame_idx (K,)``, ``bbox_3d (K, 7)``, ``sc
 """
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Union
 
@@ -114,3 +115,6 @@ class SequenceDetections:
             raise ValueError(f'detections file {path}: missing field {err}') from None
         except ValueError as err:
             raise ValueError(f'detections file {path}: {err}') from None
+        except (zipfile.BadZipFile, EOFError, OSError, IndexError) as err:
+            raise ValueError(f'detections file {path}: unreadable or inconsistent (truncated, not '
+                             f'an .npz, or offsets beyond the arrays): {err!r}') from err

@@ -11,6 +11,7 @@ offsets), written atomically.
 import enum
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, Iterator, List, NamedTuple, Optional, Union
 
@@ -204,6 +205,11 @@ class TrackSet:
         try:
             data = np.load(path, allow_pickle=False)
             offsets = data['offsets']
+            k, rows = len(data['track_ids']), len(data['frame_idx'])
+            if (len(offsets) != k + 1 or offsets[0] != 0 or (np.diff(offsets) < 0).any()
+                    or offsets[-1] != rows):
+                raise ValueError(f'offsets: expected {k + 1} non-decreasing values from 0 to '
+                                 f'{rows} (the rows of frame_idx), got {offsets[:8].tolist()}')
             tracks = []
             for i, tid in enumerate(data['track_ids']):
                 s, e = int(offsets[i]), int(offsets[i + 1])
@@ -218,3 +224,6 @@ class TrackSet:
             raise ValueError(f'trackset file {path}: missing field {err}') from None
         except ValueError as err:
             raise ValueError(f'trackset file {path}: {err}') from None
+        except (zipfile.BadZipFile, EOFError, OSError, IndexError) as err:
+            raise ValueError(f'trackset file {path}: unreadable or inconsistent (truncated, not '
+                             f'an .npz, or offsets beyond the arrays): {err!r}') from err

@@ -73,3 +73,38 @@ def test_load_errors_name_file(tmp_path):
     np.savez(tmp_path / 'bad.npz', offsets=np.zeros(1))
     with pytest.raises(ValueError, match='bad.npz'):
         TrackSet.load(tmp_path / 'bad.npz')
+
+
+def test_unreadable_or_inconsistent_trackset_files_are_named(tmp_path):
+    import numpy as np
+    import pytest
+
+    from ctrl_plugin.structures import Track, TrackSet
+    bad = tmp_path / 'zero.npz'
+    bad.write_bytes(b'')
+    with pytest.raises(ValueError, match=f'trackset file {bad}: unreadable'):
+        TrackSet.load(bad)
+    ts = TrackSet('s', [Track('a', 0, [0, 1], np.tile([1.0, 2, 0, 4, 2, 1.5, 0], (2, 1)),
+                              [0.5, 0.6])], 3)
+    good = tmp_path / 'good.npz'
+    ts.save(good)
+    cut = tmp_path / 'cut.npz'
+    cut.write_bytes(good.read_bytes()[:200])
+    with pytest.raises(ValueError, match=f'trackset file {cut}'):
+        TrackSet.load(cut)
+    data = dict(np.load(good))
+    data['offsets'] = np.array([0, 5])
+    np.savez(tmp_path / 'offsets.npz', **data)
+    with pytest.raises(ValueError, match='offsets: expected 2 non-decreasing values from 0 '
+                                         'to 2'):
+        TrackSet.load(tmp_path / 'offsets.npz')
+
+
+def test_unreadable_detections_file_is_named(tmp_path):
+    import pytest
+
+    from ctrl_plugin.structures import SequenceDetections
+    bad = tmp_path / 'd.npz'
+    bad.write_bytes(b'PK\x03\x04garbage')
+    with pytest.raises(ValueError, match=f'detections file {bad}: unreadable'):
+        SequenceDetections.load(bad)

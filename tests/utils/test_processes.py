@@ -14,7 +14,8 @@ PARENT = textwrap.dedent('''
     from ctrl_plugin.utils.processes import die_with_parent
 
     def work(_):
-        print(os.getpid(), flush=True)
+        # one write per line: two workers' print() calls (text, then newline) can interleave
+        os.write(1, f'{os.getpid()}\\n'.encode())
         time.sleep(60)
 
     if __name__ == '__main__':

@@ -56,6 +56,10 @@ def track_one(job) -> str:
     det_path, seq_dir, out_path, cfg = job
     seq = read_sequence(seq_dir)
     det = SequenceDetections.load(det_path)
+    if det.sequence_name != seq.name:
+        raise ValueError(f'{det_path}: detections of sequence {det.sequence_name!r}, not of '
+                         f'{seq.name!r} ({seq_dir}): a copied or renamed file would be tracked '
+                         "with another sequence's poses")
     if len(det) != len(seq):
         raise ValueError(f'{det_path}: {len(det)} frames, sequence {seq_dir} has {len(seq)}')
     track_sequence(det, seq.timestamps, seq.poses, TASK_UTILS.build(cfg), seq.name).save(

@@ -128,3 +128,18 @@ def test_rescore_tracks_fit_apply_crossfit(tmp_path, capsys):
     for a, b in zip(TrackSet.load(tmp_path / 'out' / 's1.npz'),
                     TrackSet.load(tmp_path / 'out2' / 's1.npz')):
         np.testing.assert_array_equal(a.scores, b.scores)
+
+
+def test_track_refuses_detections_of_another_sequence(tiny_sequence, tmp_path):
+    """A detection file copied under another sequence's name is not tracked with that
+    sequence's poses."""
+    from ctrl_plugin.structures import FrameDetections, SequenceDetections
+    root, seq = tiny_sequence
+    dets = tmp_path / 'dets'
+    dets.mkdir()
+    SequenceDetections('another_log', [FrameDetections(f.gt.bboxes_3d, [0.9], [0])
+                                       for f in seq.frames]).save(dets / 'tiny.npz')
+    with pytest.raises(ValueError, match="detections of sequence 'another_log', not of 'tiny'"):
+        load_tool('track').main([str(dets), '--seq-root', str(root), '--out',
+                                 str(tmp_path / 'tracks'), '--workers', '1'])
+    assert not (tmp_path / 'tracks' / 'tiny.npz').exists()

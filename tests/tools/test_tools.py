@@ -143,3 +143,31 @@ def test_track_refuses_detections_of_another_sequence(tiny_sequence, tmp_path):
         load_tool('track').main([str(dets), '--seq-root', str(root), '--out',
                                  str(tmp_path / 'tracks'), '--workers', '1'])
     assert not (tmp_path / 'tracks' / 'tiny.npz').exists()
+
+
+def test_gt_classes_are_mapped_by_name(tmp_path):
+    """A sequence whose metainfo lists its classes in another order is scored by class name;
+    a GT label outside its class list names the sequence and frame."""
+    import json
+
+    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.structures import FrameDetections, GTInstances, SequenceDetections
+    from tests.conftest import make_frames
+    frames = [f._replace(gt=GTInstances(f.gt.bboxes_3d, [1], f.gt.track_ids,
+                                        f.gt.num_lidar_pts)) for f in make_frames()]
+    seq = write_sequence(tmp_path / 'gt', 'tiny', frames,
+                         dict(classes=['Pedestrian', 'Car', 'Cyclist']))
+    dets = tmp_path / 'dets'
+    dets.mkdir()
+    SequenceDetections('tiny', [FrameDetections(f.gt.bboxes_3d, [0.9], [0])  # 0 = Car
+                                for f in seq.frames]).save(dets / 'tiny.npz')
+    ev = load_tool('evaluate')
+    assert ev.main(['--gt', str(tmp_path / 'gt'), '--pred', str(dets), '--json',
+                    str(tmp_path / 'e.json')]) == 0
+    flat = json.loads((tmp_path / 'e.json').read_text())
+    assert flat['Car/L1_3D_AP'] == pytest.approx(1.0) and flat['Pedestrian/L1_3D_AP'] is None
+    bad = [f._replace(gt=GTInstances(f.gt.bboxes_3d, [5], f.gt.track_ids, f.gt.num_lidar_pts))
+           for f in make_frames()]
+    write_sequence(tmp_path / 'bad', 'tiny', bad, {})
+    with pytest.raises(ValueError, match="sequence 'tiny': frame 0: GT label 5 outside"):
+        ev.main(['--gt', str(tmp_path / 'bad'), '--pred', str(dets)])

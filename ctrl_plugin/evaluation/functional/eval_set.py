@@ -16,6 +16,7 @@ import numpy as np
 
 from ...geometry import world_to_ego_boxes
 from ...structures import Sequence, SequenceDetections, TrackSet
+from ...structures.sequence import DEFAULT_CLASSES
 
 
 @dataclass
@@ -104,18 +105,38 @@ def _int_ids(values: np.ndarray, table: Dict[str, int]) -> np.ndarray:
     return out
 
 
+def class_index_map(names: Seq[str]) -> np.ndarray:
+    """``(len(names),)`` int64: the evaluation's class index (``Car, Pedestrian, Cyclist``) of
+    each name of a sequence's ``metainfo['classes']``, ``-1`` for a class it does not score —
+    GT labels are mapped **by name**, so a sequence listing its classes in another order is
+    scored right."""
+    return np.array([DEFAULT_CLASSES.index(c) if c in DEFAULT_CLASSES else -1
+                     for c in names], np.int64)
+
+
 def gt_eval_set(sequences: Seq[Sequence]) -> EvalSet:
-    """GT of labelled frames (ego frame); track ids mapped to ints per sequence order."""
+    """GT of labelled frames (ego frame); labels mapped by class name
+    (:func:`class_index_map`); track ids mapped to ints per sequence order.
+
+    Raises:
+        ValueError: naming the sequence and frame when a GT label is outside the sequence's
+            class list."""
     ids = frame_index(sequences)
     seq_index = {s.name: i for i, s in enumerate(sequences)}
     rows, table = [], {}
     for s in sequences:
+        mapping = class_index_map(s.classes)
         for f in s.frames:
             gt = f.gt
             if gt is None or len(gt) == 0:
                 continue
+            if gt.labels.max() >= len(mapping):
+                raise ValueError(f'sequence {s.name!r}: frame {f.frame_idx}: GT label '
+                                 f'{int(gt.labels.max())} outside its {len(mapping)} classes '
+                                 f'{list(s.classes)}')
             n = len(gt)
-            rows.append((np.full(n, ids[(s.name, f.frame_idx)]), gt.bboxes_3d, gt.labels,
+            rows.append((np.full(n, ids[(s.name, f.frame_idx)]), gt.bboxes_3d,
+                         mapping[gt.labels],
                          np.ones(n), _int_ids(np.char.add(s.name + '/', gt.track_ids), table),
                          gt.num_lidar_pts, gt.difficulty, np.full(n, seq_index[s.name])))
     return _build(rows, ids, seq_index)

@@ -15,12 +15,9 @@ import argparse
 import json
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
-
-from mmengine.utils import ProgressBar
 
 from ctrl_plugin.utils.cli import non_negative_float, positive_int
-from ctrl_plugin.utils.processes import die_with_parent
+from ctrl_plugin.utils.processes import run_jobs
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -89,19 +86,7 @@ def main(argv=None) -> int:
             raise FileNotFoundError(f'--seq-root {args.seq_root}: no sequence {name!r}')
         jobs.append((seq_dir, os.path.join(args.tracks, f'{name}.npz'), out_path, kw))
     print(f'{len(jobs)} sequence(s) to build, {len(entries)} already built')
-    bar = ProgressBar(len(jobs))
-    results = []
-    if args.workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            results.append(build_one(job))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(args.workers, initializer=die_with_parent,
-                                 initargs=(os.getpid(),)) as pool:
-            for res in pool.map(build_one, jobs):
-                results.append(res)
-                bar.update()
-    print()
+    results = run_jobs(build_one, jobs, args.workers)
     for res in results:
         entries[res['name']] = res
         print(f"{res['name']}: {res['tracks']} tracks, {res['proposals']} proposals, "

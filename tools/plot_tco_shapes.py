@@ -64,17 +64,22 @@ def main(argv=None) -> int:
     if not chosen:
         raise SystemExit(f'{args.sequence}: no track of label {args.label} in both TrackSets '
                          'that matches a GT object')
-    rows = []
-    for t in chosen:
+    from ctrl_plugin.structures import Track
+    panels = []          # (row, title, track renamed to be unique in one TrackSet)
+    for r, t in enumerate(chosen):
         g = gt_track(seq, matched[t.track_id].gt_track_id, t.frame_idx)
-        panels = []
         for title, track in ((f'track {t.track_id}: before TCO', t),
                              ('after TCO', after[t.track_id]), ('GT boxes', g)):
-            one = TrackSet(before.sequence_name, [track], before.num_frames)
-            crops = crop_track_points(one, seq, height_margin=1.0)[track.track_id].points
-            panels.append(ShapePanel(title, stack_shapes(crops),
-                                     np.median(track.boxes_world[:, 3:6], axis=0)))
-        rows.append(panels)
+            panels.append((r, title, Track(f'{len(panels)}', track.label, track.frame_idx,
+                                           track.boxes_world, track.scores, track.source,
+                                           validate=False)))
+    # every panel's crops from one pass over the point files
+    crops = crop_track_points(TrackSet(before.sequence_name, [p[2] for p in panels],
+                                       before.num_frames), seq, height_margin=1.0)
+    rows = [[] for _ in chosen]
+    for r, title, track in panels:
+        rows[r].append(ShapePanel(title, stack_shapes(crops[track.track_id].points),
+                                  np.median(track.boxes_world[:, 3:6], axis=0)))
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     plot_track_shapes(args.out, rows, title=f'{args.sequence}: stacked shapes in box coordinates')
     print(f'wrote {args.out} ({len(rows)} tracks)')

@@ -24,12 +24,9 @@ import os
 import sys
 import time
 from collections import defaultdict
-from concurrent.futures import ProcessPoolExecutor
-
-from mmengine.utils import ProgressBar
 
 from ctrl_plugin.utils.cli import positive_int
-from ctrl_plugin.utils.processes import die_with_parent
+from ctrl_plugin.utils.processes import run_jobs
 
 SHORT = {'empty': dict(type='EmptyBoxRemover', min_points=1),
          'tco': dict(type='TrackCoherenceOptimizer')}
@@ -90,13 +87,16 @@ def fingerprint(steps: list, gt_base: bool, in_path: str) -> str:
 
 
 def up_to_date(out_path: str, key: str) -> bool:
-    """True when ``out_path`` exists and was written for ``key``."""
-    from ctrl_plugin.structures import TrackSet
+    """True when ``out_path`` exists and was written for ``key`` (reads only its metainfo)."""
+    import zipfile
+
+    import numpy as np
     if not os.path.isfile(out_path):
         return False
     try:
-        return TrackSet.load(out_path).metainfo.get('postprocess_key') == key
-    except (ValueError, OSError):
+        with np.load(out_path, allow_pickle=False) as data:
+            return json.loads(str(data['metainfo'])).get('postprocess_key') == key
+    except (ValueError, OSError, KeyError, EOFError, zipfile.BadZipFile):
         return False
 
 
@@ -181,19 +181,7 @@ def main(argv=None) -> int:
         jobs.append((in_path, seq_dir, out_path, steps, args.gt_base, key))
     print(f'post-processing {len(jobs)} sequence(s) with {[s["type"] for s in steps]}'
           f'{" (GT base boxes)" if args.gt_base else ""} ({len(names) - len(jobs)} up to date)')
-    bar, stats = ProgressBar(len(jobs)), []
-    if args.workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            stats.append(process_one(job))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(args.workers, initializer=die_with_parent,
-                                 initargs=(os.getpid(),)) as pool:
-            for st in pool.map(process_one, jobs):
-                stats.append(st)
-                bar.update()
-    print()
-    summary = summarise(stats)
+    summary = summarise(run_jobs(process_one, jobs, args.workers))
     for st in summary['steps']:
         print(f'  {st["type"]}: ' + ', '.join(f'{k}={v:.1f}' if isinstance(v, float) else
                                               f'{k}={v}' for k, v in st.items() if k != 'type'))

@@ -15,12 +15,9 @@ one thread (``--workers``); a progress bar counts sequences.
 import argparse
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
-
-from mmengine.utils import ProgressBar
 
 from ctrl_plugin.utils.cli import positive_int
-from ctrl_plugin.utils.processes import die_with_parent
+from ctrl_plugin.utils.processes import run_jobs
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -94,17 +91,7 @@ def main(argv=None) -> int:
                      tracker_cfg(args)))
     print(f'rank {rank}/{world}: {len(jobs)} sequence(s) to track '
           f'({len(names[rank::world]) - len(jobs)} already done)')
-    bar = ProgressBar(len(jobs))
-    if args.workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            track_one(job)
-            bar.update()
-    else:
-        with ProcessPoolExecutor(args.workers, initializer=die_with_parent,
-                                 initargs=(os.getpid(),)) as pool:
-            for _ in pool.map(track_one, jobs):
-                bar.update()
-    print()
+    run_jobs(track_one, jobs, args.workers)
     return 0
 
 

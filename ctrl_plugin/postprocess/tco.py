@@ -188,9 +188,14 @@ def chamfer(a, b) -> float:
                  + np.mean(b.compute_point_cloud_distance(a)))
 
 
-def _quality(clouds: list, poses: List[np.ndarray]) -> np.ndarray:
+def _place(clouds: list, poses: List[np.ndarray]) -> list:
+    """Copies of the clouds moved by their poses."""
     import copy
-    placed = [copy.deepcopy(c).transform(p) for c, p in zip(clouds, poses)]
+    return [copy.deepcopy(c).transform(p) for c, p in zip(clouds, poses)]
+
+
+def _quality(placed: list) -> np.ndarray:
+    """``Q_i``: mean Chamfer distance of each placed cloud to its previous and next one."""
     cd = [chamfer(placed[i], placed[i + 1]) for i in range(len(placed) - 1)]
     q = np.empty(len(placed))
     for i in range(len(placed)):
@@ -300,12 +305,10 @@ def optimize_track_coherence(boxes_world: np.ndarray, shapes: List[np.ndarray],
     ref = (int(np.flatnonzero(rows == base_row)[0]) if usable[base_row]
            else int(np.argmax([len(crops[r]) for r in rows])))
     poses = register_shapes(clouds, ref, settings)
-    before = _quality(clouds, [np.eye(4)] * len(rows))
-    after = _quality(clouds, poses)
+    placed = _place(clouds, poses)
+    before, after = _quality(clouds), _quality(placed)
     gate = before - after > 0
     if settings.reference_gate:        # ours: the shape must also come closer to the reference
-        import copy
-        placed = [copy.deepcopy(c).transform(p) for c, p in zip(clouds, poses)]
         gate &= np.array([chamfer(placed[j], clouds[ref]) < chamfer(clouds[j], clouds[ref])
                           for j in range(len(clouds))])
     gate[ref] = True

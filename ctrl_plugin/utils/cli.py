@@ -4,35 +4,30 @@ import argparse
 import math
 
 
-def _number(kind, text: str, name: str):
+def _at_least(kind, minimum, text: str):
+    """``kind(text)``, finite and ``>= minimum``, or an ``ArgumentTypeError`` saying why."""
     try:
         value = kind(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not {name}') from None
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not {"an integer" if kind is int else "a number"}') from None
     if isinstance(value, float) and not math.isfinite(value):
         raise argparse.ArgumentTypeError(f'{text!r} is not a finite number')
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f'{value} must be >= {minimum}')
     return value
 
 
 def positive_int(text: str) -> int:
     """An int ≥ 1."""
-    value = _number(int, text, 'an integer')
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'{value} must be >= 1')
-    return value
+    return _at_least(int, 1, text)
 
 
 def non_negative_int(text: str) -> int:
     """An int ≥ 0."""
-    value = _number(int, text, 'an integer')
-    if value < 0:
-        raise argparse.ArgumentTypeError(f'{value} must be >= 0')
-    return value
+    return _at_least(int, 0, text)
 
 
 def non_negative_float(text: str) -> float:
     """A finite float ≥ 0."""
-    value = _number(float, text, 'a number')
-    if value < 0:
-        raise argparse.ArgumentTypeError(f'{value} must be >= 0')
-    return value
+    return _at_least(float, 0, text)

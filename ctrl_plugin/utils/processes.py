@@ -9,6 +9,8 @@ import ctypes
 import os
 import signal
 import sys
+from concurrent.futures import ProcessPoolExecutor
+from typing import Callable, Sequence
 
 PR_SET_PDEATHSIG = 1
 
@@ -23,3 +25,23 @@ def die_with_parent(parent_pid: int) -> None:
             pass
     if os.getppid() != parent_pid:  # the parent died before the request took effect
         os._exit(1)
+
+
+def run_jobs(fn: Callable, jobs: Sequence, workers: int) -> list:
+    """``[fn(job) for job in jobs]`` with a progress bar: in this process when ``workers <= 1``
+    or there is one job, else in a pool of ``workers`` processes that die with this one
+    (:func:`die_with_parent`); results in job order."""
+    from mmengine.utils import ProgressBar
+    bar, results = ProgressBar(len(jobs)), []
+    if workers <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            results.append(fn(job))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(workers, initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
+            for res in pool.map(fn, jobs):
+                results.append(res)
+                bar.update()
+    print()
+    return results

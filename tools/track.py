@@ -48,17 +48,12 @@ def track_one(job) -> str:
     from mmdet3d.registry import TASK_UTILS
 
     from ctrl_plugin.data import read_sequence
-    from ctrl_plugin.structures import SequenceDetections
+    from ctrl_plugin.structures import SequenceDetections, check_detections_match
     from ctrl_plugin.tracking import track_sequence
     det_path, seq_dir, out_path, cfg = job
     seq = read_sequence(seq_dir)
     det = SequenceDetections.load(det_path)
-    if det.sequence_name != seq.name:
-        raise ValueError(f'{det_path}: detections of sequence {det.sequence_name!r}, not of '
-                         f'{seq.name!r} ({seq_dir}): a copied or renamed file would be tracked '
-                         "with another sequence's poses")
-    if len(det) != len(seq):
-        raise ValueError(f'{det_path}: {len(det)} frames, sequence {seq_dir} has {len(seq)}')
+    check_detections_match(det, seq.name, seq.timestamps, f'{det_path} (sequence {seq_dir})')
     track_sequence(det, seq.timestamps, seq.poses, TASK_UTILS.build(cfg), seq.name).save(
         out_path)
     return out_path

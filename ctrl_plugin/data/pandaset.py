@@ -33,6 +33,7 @@ import numpy as np
 from ..geometry import count_points_in_boxes, pandaset_to_lidar, world_to_ego_boxes
 from ..geometry.transforms import check_pose, invert_pose, transform_points
 from ..structures import DEFAULT_CLASSES, GTInstances
+from ..utils.io import read_npz
 from .sequence_format import FrameData
 
 PANDASET_LABEL_MAP = {
@@ -66,18 +67,34 @@ class PandaSetReader:
         for rel in ('poses.npz', 'cuboids.parquet', 'points'):
             if not os.path.exists(os.path.join(self.seq_dir, rel)):
                 raise FileNotFoundError(f'PandaSet sequence {self.seq_dir}: missing {rel}')
-        poses = np.load(os.path.join(self.seq_dir, 'poses.npz'))
+        poses = read_npz(os.path.join(self.seq_dir, 'poses.npz'),
+                         ('world_T_lidar', 'timestamps'), 'PandaSet poses file')
         self.poses = poses['world_T_lidar'].astype(np.float64)
         self.timestamps = poses['timestamps'].astype(np.float64)
+        where = f'{self.seq_dir}/poses.npz'
+        if self.poses.ndim != 3 or self.poses.shape[1:] != (4, 4):
+            raise ValueError(f'{where}: world_T_lidar: expected (F, 4, 4), got '
+                             f'{self.poses.shape}')
+        if self.timestamps.shape != (len(self.poses),):
+            raise ValueError(f'{where}: timestamps: expected ({len(self.poses)},) like '
+                             f'world_T_lidar, got {self.timestamps.shape}')
         self.frames: List[int] = self._frames_with_points()
+        beyond = [f for f in self.frames if not 0 <= f < len(self.poses)]
+        if beyond:
+            raise ValueError(f'PandaSet sequence {self.seq_dir}: frame(s) {beyond[:5]} have no '
+                             f'pose (poses.npz holds {len(self.poses)})')
         self.classes = DEFAULT_CLASSES
         self._cuboids = self._read_cuboids()
 
     def _frames_with_points(self) -> List[int]:
         listing = os.path.join(self.seq_dir, 'frames.json')
         if os.path.isfile(listing):
-            with open(listing) as fh:
-                frames = list(json.load(fh)['frames_with_points'])
+            try:
+                with open(listing) as fh:
+                    frames = [int(f) for f in json.load(fh)['frames_with_points']]
+            except (ValueError, KeyError, TypeError) as err:
+                raise ValueError(f'{listing}: expected JSON {{"frames_with_points": [int, ...]}}'
+                                 f': {err!r}') from err
         else:
             frames = sorted(int(f[:-4]) for f in os.listdir(os.path.join(self.seq_dir, 'points'))
                             if f.endswith('.npz'))
@@ -86,7 +103,11 @@ class PandaSetReader:
     def _read_cuboids(self):
         import pandas as pd
         path = os.path.join(self.seq_dir, 'cuboids.parquet')
-        df = pd.read_parquet(path)
+        try:
+            df = pd.read_parquet(path)
+        except Exception as err:  # pyarrow raises its own types for a damaged file
+            raise ValueError(f'{path}: unreadable parquet file (truncated or corrupt): '
+                             f'{err!r}') from err
         needed = ['uuid', 'label', 'yaw', 'frame', 'position.x', 'position.y', 'position.z',
                   'dimensions.x', 'dimensions.y', 'dimensions.z']
         missing = [c for c in needed if c not in df.columns]
@@ -114,10 +135,12 @@ class PandaSetReader:
     def read_frame(self, frame: int) -> FrameData:
         """Ego-frame points and GT of PandaSet frame number ``frame``."""
         path = os.path.join(self.seq_dir, 'points', f'{frame:02d}.npz')
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f'PandaSet point file {path} does not exist')
         pose = check_pose(self.poses[frame], f'{self.seq_dir}/poses.npz: world_T_lidar[{frame}]')
-        raw = np.load(path)
+        raw = read_npz(path, ('xyz', 'intensity', 't'), 'PandaSet point file')
+        if not (len(raw['xyz']) == len(raw['intensity']) == len(raw['t'])):
+            raise ValueError(f'PandaSet point file {path}: xyz, intensity and t have '
+                             f'{len(raw["xyz"])}, {len(raw["intensity"])} and {len(raw["t"])} '
+                             'rows')
         world = np.concatenate([raw['xyz'].astype(np.float64),
                                 raw['intensity'].astype(np.float64)[:, None],
                                 raw['t'].astype(np.float64)[:, None]], axis=1)

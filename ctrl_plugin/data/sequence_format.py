@@ -7,8 +7,9 @@ Layout (``<root>/<name>/``)::
 
 A frame info is the mmdet3d v2 dict mmdet3d users know: ``sample_idx``, ``frame_idx``,
 ``timestamp`` (seconds), ``ego2global`` (4×4 ego → world), ``lidar_points`` =
-``{'lidar_path': 'points/000000.bin', 'num_pts_feats': C}`` (relative to the sequence
-directory, or absolute), ``sequence_name`` and, for labelled frames, ``instances`` (list of
+``{'lidar_path': 'points/000000.bin', 'num_pts_feats': C, 'num_points': N}`` (path relative
+to the sequence directory, or absolute; ``num_points`` is ours, checked when the points are
+read), ``sequence_name`` and, for labelled frames, ``instances`` (list of
 ``bbox_3d`` (bottom-z LiDAR box, ego frame), ``bbox_label_3d``, ``track_id``, ``num_lidar_pts``,
 ``difficulty``). ``metainfo`` holds ``classes``, ``point_columns``, ``source``,
 ``sequence_name`` and ``format_version``.
@@ -56,6 +57,8 @@ def frame_info(seq: Sequence, i: int) -> dict:
                 sequence_name=seq.name,
                 lidar_points=dict(lidar_path=frame.lidar_path,
                                   num_pts_feats=int(frame.num_pts_feats)))
+    if frame.num_points is not None:
+        info['lidar_points']['num_points'] = int(frame.num_points)
     if frame.gt is not None:
         info['instances'] = frame.gt.to_info()
     return info
@@ -99,7 +102,7 @@ def write_sequence(out_root: PathLike, name: str, frames: Iterable[FrameData],
             rel = os.path.join('points', f'{i:06d}.bin')
             pts.tofile(os.path.join(tmp, rel))
             records.append(FrameRecord(i, float(data.timestamp), data.ego2world, rel,
-                                       columns, data.gt, data.sample_idx))
+                                       columns, data.gt, data.sample_idx, len(pts)))
         metainfo.setdefault('point_columns', ['x', 'y', 'z', 'intensity'][:columns or 4]
                             + [f'f{k}' for k in range(4, columns or 4)])
         seq = Sequence(name, records, tmp, metainfo)
@@ -114,7 +117,7 @@ def write_sequence_index(seq: Sequence, out_root: PathLike) -> Sequence:
     for i, frame in enumerate(seq.frames):
         frames.append(FrameRecord(frame.frame_idx, frame.timestamp, frame.ego2world,
                                   os.path.abspath(seq.point_path(i)), frame.num_pts_feats,
-                                  frame.gt, frame.sample_idx))
+                                  frame.gt, frame.sample_idx, frame.num_points))
     final = os.path.join(os.fspath(out_root), seq.name)
     with atomic_directory(final) as tmp:
         _dump(Sequence(seq.name, frames, tmp, seq.metainfo), tmp)
@@ -140,29 +143,64 @@ def read_sequence(path: PathLike) -> Sequence:
     if not os.path.isfile(info_path):
         raise FileNotFoundError(f'{info_path}: no sequence info file (is {path} a sequence '
                                 'directory written by ctrl_plugin?)')
-    content = mmengine.load(info_path)
-    if not isinstance(content, dict) or 'data_list' not in content:
-        raise ValueError(f'{info_path}: expected a dict with metainfo and data_list')
-    meta = dict(content.get('metainfo', {}))
+    try:
+        content = mmengine.load(info_path)
+    except Exception as err:  # pickle raises several types for a damaged file
+        raise ValueError(f'{info_path}: unreadable (truncated or not a pickle written by '
+                         f'ctrl_plugin): {err!r}') from err
+    if not isinstance(content, dict) or not isinstance(content.get('data_list'), list):
+        raise ValueError(f'{info_path}: expected a dict with metainfo and a data_list list')
+    meta = content.get('metainfo') or {}
+    if not isinstance(meta, dict):
+        raise ValueError(f'{info_path}: metainfo: expected a dict, got {type(meta).__name__}')
+    meta = dict(meta)
     name = meta.get('sequence_name', os.path.basename(os.path.normpath(path)))
-    frames = []
-    for i, info in enumerate(content['data_list']):
-        where = f'{info_path}: data_list[{i}]'
-        try:
-            lidar = info['lidar_points']
-            gt = None
-            if 'instances' in info:
-                gt = GTInstances.from_info(info['instances'], field=f'{where}.instances')
-            frames.append(FrameRecord(int(info.get('frame_idx', i)), float(info['timestamp']),
-                                      np.asarray(info['ego2global'], dtype=np.float64),
-                                      lidar['lidar_path'], int(lidar.get('num_pts_feats', 4)),
-                                      gt, info.get('sample_idx')))
-        except KeyError as err:
-            raise ValueError(f'{where}: missing key {err}') from None
+    frames = [_frame_record(info, i, f'{info_path}: data_list[{i}]')
+              for i, info in enumerate(content['data_list'])]
     try:
         return Sequence(name, frames, path, meta)
     except ValueError as err:
         raise ValueError(f'{info_path}: {err}') from None
+
+
+def _frame_record(info, i: int, where: str) -> FrameRecord:
+    """One frame info dict → :class:`FrameRecord`; every bad value names ``where.<key>``."""
+    if not isinstance(info, dict):
+        raise ValueError(f'{where}: expected a frame info dict, got {type(info).__name__}')
+    for key in ('timestamp', 'ego2global', 'lidar_points'):
+        if key not in info:
+            raise ValueError(f'{where}: missing key {key!r}')
+    lidar = info['lidar_points']
+    if not isinstance(lidar, dict) or 'lidar_path' not in lidar:
+        raise ValueError(f'{where}.lidar_points: expected a dict with lidar_path')
+
+    def number(value, key, kind=float):
+        try:
+            out = kind(value)
+        except (TypeError, ValueError):
+            raise ValueError(f'{where}.{key}: expected a number, got {value!r}') from None
+        if kind is int and out != value:
+            raise ValueError(f'{where}.{key}: expected an integer, got {value!r}')
+        return out
+
+    stamp = number(info['timestamp'], 'timestamp')
+    try:
+        pose = np.asarray(info['ego2global'], dtype=np.float64)
+    except (TypeError, ValueError):
+        pose = None
+    if pose is None or pose.shape != (4, 4):
+        raise ValueError(f'{where}.ego2global: expected a 4x4 matrix of numbers, got '
+                         f'{info["ego2global"]!r:.80}')
+    num_points = lidar.get('num_points')
+    gt = None
+    if 'instances' in info:
+        gt = GTInstances.from_info(info['instances'], field=f'{where}.instances')
+    return FrameRecord(number(info.get('frame_idx', i), 'frame_idx', int), stamp, pose,
+                       str(lidar['lidar_path']),
+                       number(lidar.get('num_pts_feats', 4), 'lidar_points.num_pts_feats', int),
+                       gt, info.get('sample_idx'),
+                       None if num_points is None else number(num_points,
+                                                              'lidar_points.num_points', int))
 
 
 def list_sequences(root: PathLike) -> List[str]:

@@ -66,7 +66,6 @@ class SequenceFrameDataset(Det3DDataset):
         data_list = []
         for name in names:
             seq = read_sequence(os.path.join(self.data_root, name))
-            file_classes = seq.classes
             for i, frame in enumerate(seq.frames):
                 info = dict(sample_idx=len(data_list), source_sample_idx=frame.sample_idx,
                             sequence_name=seq.name, frame_idx=frame.frame_idx,
@@ -75,10 +74,9 @@ class SequenceFrameDataset(Det3DDataset):
                                               num_pts_feats=frame.num_pts_feats))
                 if frame.gt is not None:
                     instances = frame.gt.to_info()
-                    for inst in instances:  # file class index → this dataset's METAINFO index
-                        name_ = file_classes[inst['bbox_label_3d']]
-                        inst['bbox_label_3d'] = (DEFAULT_CLASSES.index(name_)
-                                                 if name_ in DEFAULT_CLASSES else -1)
+                    # file class index → this dataset's METAINFO index, by name
+                    for inst, label in zip(instances, seq.gt_labels(i)):
+                        inst['bbox_label_3d'] = int(label)
                     info['instances'] = instances
                 elif not self.test_mode:
                     info['instances'] = []

@@ -74,5 +74,6 @@ def detections_from_results(results: Union[str, List], sequences: Seq[Sequence]
     out = []
     for s, seq in enumerate(sequences):
         frames = [per_frame.get((s, f), FrameDetections.empty()) for f in range(len(seq))]
-        out.append(SequenceDetections(seq.name, frames, dict(detector='mmdet3d results')))
+        out.append(SequenceDetections(seq.name, frames, dict(detector='mmdet3d results'),
+                                      timestamps=seq.timestamps))
     return out

@@ -174,7 +174,8 @@ class SimulatedDetector:
                                           np.concatenate([det.labels, extra.labels]))
             frames.append(det)
         return SequenceDetections(seq.name, frames, dict(
-            detector='SimulatedDetector', seed=self.seed, classes=list(seq.classes)))
+            detector='SimulatedDetector', seed=self.seed, classes=list(seq.classes)),
+            timestamps=seq.timestamps)
 
     # ----------------------------------------------------------------------------------
     @staticmethod

@@ -20,7 +20,7 @@ from typing import Callable, Dict, List, NamedTuple, Optional
 import numpy as np
 
 from ..geometry import point_box_pairs, world_to_ego_boxes
-from ..structures import Sequence, Track, TrackSet
+from ..structures import Sequence, Track, TrackSet, check_trackset_match
 
 
 class TrackCrops(NamedTuple):
@@ -31,14 +31,8 @@ class TrackCrops(NamedTuple):
 
 
 def _check_frames(trackset: TrackSet, sequence: Sequence) -> None:
-    if trackset.sequence_name != sequence.name:
-        raise ValueError(f'trackset {trackset.sequence_name!r} does not belong to sequence '
-                         f'{sequence.name!r}')
-    for t in trackset:
-        if len(t) and t.frame_idx[-1] >= len(sequence):
-            raise ValueError(f'trackset {trackset.sequence_name!r}: track {t.track_id!r} has '
-                             f'frame {int(t.frame_idx[-1])}, the sequence has {len(sequence)} '
-                             'frames')
+    check_trackset_match(trackset, sequence.name, len(sequence),
+                         f'trackset {trackset.sequence_name!r}')
 
 
 def to_box_frame(points: np.ndarray, box: np.ndarray) -> np.ndarray:

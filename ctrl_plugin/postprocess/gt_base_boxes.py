@@ -29,8 +29,8 @@ class BaseBox(NamedTuple):
 def gt_base_boxes(trackset: TrackSet, sequence: Sequence,
                   min_iou: float = 0.5) -> Dict[str, BaseBox]:
     """``{track_id: BaseBox}`` for the tracks of ``trackset`` that match a GT track (see the
-    module doc); labels are compared as class indices, the sequence's classes must be the
-    TrackSet's."""
+    module doc); track labels index the project's classes (``Car, Pedestrian, Cyclist``),
+    the GT labels are mapped to them by name (:meth:`Sequence.gt_labels`)."""
     hits = defaultdict(lambda: defaultdict(list))      # track -> gt id -> [iou]
     gt_rows = defaultdict(dict)                        # gt id -> frame -> (box, points)
     at_frame = defaultdict(list)                       # frame -> [(track, row)]
@@ -42,15 +42,16 @@ def gt_base_boxes(trackset: TrackSet, sequence: Sequence,
         if gt is None or not len(gt):
             continue
         world = ego_to_world_boxes(gt.bboxes_3d, sequence.frames[f].ego2world)
+        gt_labels = sequence.gt_labels(f)
         for g, gid in enumerate(gt.track_ids):
-            gt_rows[(int(gt.labels[g]), str(gid))][f] = (world[g], int(gt.num_lidar_pts[g]))
+            gt_rows[(int(gt_labels[g]), str(gid))][f] = (world[g], int(gt.num_lidar_pts[g]))
         pred = np.stack([t.boxes_world[row] for t, row in items])
         iou = iou_3d(pred, world)
-        same = np.array([t.label for t, _ in items])[:, None] == gt.labels[None, :]
+        same = np.array([t.label for t, _ in items])[:, None] == gt_labels[None, :]
         iou = np.where(same, iou, 0.0)
         for i, (t, _) in enumerate(items):
             for g in np.flatnonzero(iou[i] >= min_iou):
-                hits[t.track_id][(int(gt.labels[g]), str(gt.track_ids[g]))].append(
+                hits[t.track_id][(int(gt_labels[g]), str(gt.track_ids[g]))].append(
                     float(iou[i, g]))
     out = {}
     for t in trackset:

@@ -59,7 +59,8 @@ def observed_gt_iou(trackset: TrackSet, sequence: Sequence,
                     same_class: bool = True) -> List[np.ndarray]:
     """Per track, ``(O,)`` the largest 3D IoU of each of its observed boxes with the GT boxes
     of that box's frame (of the track's class with ``same_class``; 0 where the frame has
-    none). World frame; one IoU call per frame for all tracks together."""
+    none; GT labels mapped to the project's classes by name). World frame; one IoU call per
+    frame for all tracks together."""
     obs = [np.flatnonzero(t.source == TrackSource.OBSERVED) for t in trackset]
     frames = np.concatenate([t.frame_idx[o] for t, o in zip(trackset, obs)] + [np.zeros(0)])
     boxes = np.concatenate([t.boxes_world[o] for t, o in zip(trackset, obs)]
@@ -76,7 +77,7 @@ def observed_gt_iou(trackset: TrackSet, sequence: Sequence,
         iou = np.asarray(iou_3d(boxes[rows], ego_to_world_boxes(gt.bboxes_3d,
                                                                 sequence.frames[f].ego2world)))
         if same_class:
-            iou = np.where(labels[rows][:, None] == gt.labels[None, :], iou, 0.0)
+            iou = np.where(labels[rows][:, None] == sequence.gt_labels(f)[None, :], iou, 0.0)
         best[rows] = iou.max(axis=1)
     return np.split(best, np.cumsum([len(o) for o in obs])[:-1]) if obs else []
 

@@ -2,13 +2,16 @@
 
 Shape shorthand: F = frames of the sequence, M = detections in a frame, K = all detections.
 On disk: one ``.npz`` per sequence (``frame_idx (K,)``, ``bbox_3d (K, 7)``, ``score (K,)``,
-``label (K,)``, ``num_frames``, ``sequence_name``, ``metainfo`` JSON), written atomically.
+``label (K,)``, ``num_frames``, ``sequence_name``, ``timestamps (F,)`` seconds when known
+(empty otherwise), ``metainfo`` JSON), written atomically. The timestamps let a reader check
+that a detection file belongs to the sequence it is used with
+(:func:`check_detections_match`).
 """
 import json
 import os
 import zipfile
 from dataclasses import dataclass, field
-from typing import Dict, List, Union
+from typing import Dict, List, Optional, Union
 
 import numpy as np
 
@@ -58,13 +61,19 @@ class SequenceDetections:
     """Detections of every frame of one sequence (``frames[i]`` is frame_idx ``i``).
 
     Labels index ``metainfo['classes']`` (default ``Car, Pedestrian, Cyclist``); a label
-    outside it raises ``ValueError`` naming the frame."""
+    outside it raises ``ValueError`` naming the frame. ``timestamps`` (``(F,)`` seconds, the
+    sequence's frame times) is optional; when given it must have one entry per frame."""
 
     sequence_name: str
     frames: List[FrameDetections]
     metainfo: Dict = field(default_factory=dict)
+    timestamps: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
+        if self.timestamps is not None:
+            where = f'detections {self.sequence_name!r}: timestamps'
+            self.timestamps = check_finite(check_length(
+                as_array(self.timestamps, np.float64, where, 1), len(self.frames), where), where)
         classes = self.metainfo.get('classes', ('Car', 'Pedestrian', 'Cyclist'))
         for i, f in enumerate(self.frames):
             if len(f) and f.labels.max() >= len(classes):
@@ -89,6 +98,7 @@ class SequenceDetections:
                      frame_idx=np.repeat(np.arange(len(self.frames)), counts).astype(np.int64),
                      bbox_3d=cat('bboxes_3d', (0, 7)), score=cat('scores', (0,)),
                      label=cat('labels', (0,)).astype(np.int64),
+                     timestamps=np.zeros(0) if self.timestamps is None else self.timestamps,
                      metainfo=np.array(json.dumps(self.metainfo, default=str)))
 
     @classmethod
@@ -100,7 +110,12 @@ class SequenceDetections:
         try:
             data = np.load(path, allow_pickle=False)
             n = int(data['num_frames'])
-            frame_idx = data['frame_idx']
+            # each member is read once (indexing an NpzFile re-reads it every time)
+            frame_idx, boxes, score, label = (data[k] for k in ('frame_idx', 'bbox_3d',
+                                                                  'score', 'label'))
+            for key, arr in (('bbox_3d', boxes), ('score', score), ('label', label)):
+                if len(arr) != len(frame_idx):
+                    raise ValueError(f'{key}: {len(arr)} rows, frame_idx has {len(frame_idx)}')
             if frame_idx.size and (frame_idx.min() < 0 or frame_idx.max() >= n):
                 raise ValueError(f'frame_idx outside [0, {n})')
             order = np.argsort(frame_idx, kind='stable')
@@ -108,9 +123,11 @@ class SequenceDetections:
             frames = []
             for f in range(n):
                 sel = order[bounds[f]:bounds[f + 1]]
-                frames.append(FrameDetections(data['bbox_3d'][sel], data['score'][sel],
-                                              data['label'][sel], field=f'frame {f}'))
-            return cls(str(data['sequence_name']), frames, json.loads(str(data['metainfo'])))
+                frames.append(FrameDetections(boxes[sel], score[sel], label[sel],
+                                              field=f'frame {f}'))
+            stamps = data['timestamps'] if 'timestamps' in data.files else np.zeros(0)
+            return cls(str(data['sequence_name']), frames, json.loads(str(data['metainfo'])),
+                       stamps if len(stamps) else None)
         except KeyError as err:
             raise ValueError(f'detections file {path}: missing field {err}') from None
         except ValueError as err:
@@ -118,3 +135,25 @@ class SequenceDetections:
         except (zipfile.BadZipFile, EOFError, OSError, IndexError) as err:
             raise ValueError(f'detections file {path}: unreadable or inconsistent (truncated, not '
                              f'an .npz, or offsets beyond the arrays): {err!r}') from err
+
+
+def check_detections_match(det: SequenceDetections, name: str, timestamps: np.ndarray,
+                           where: str, tolerance_s: float = 1e-3) -> None:
+    """Raise ``ValueError`` (prefixed ``where``, e.g. the file) unless ``det`` belongs to the
+    sequence ``name`` with frame times ``timestamps`` (``(F,)`` seconds): same name, same
+    frame count and — when the file records them — the same timestamps within
+    ``tolerance_s``. A detection file copied under another sequence's name, or one of a
+    re-converted sequence with other frames, would otherwise be used with the wrong poses."""
+    if det.sequence_name != name:
+        raise ValueError(f'{where}: detections of sequence {det.sequence_name!r}, not of '
+                         f"{name!r}: a copied or renamed file would be used with another "
+                         "sequence's poses")
+    if len(det) != len(timestamps):
+        raise ValueError(f'{where}: {len(det)} frames, sequence {name!r} has {len(timestamps)}')
+    if det.timestamps is not None:
+        off = np.abs(det.timestamps - np.asarray(timestamps, np.float64)) > tolerance_s
+        if off.any():
+            i = int(np.flatnonzero(off)[0])
+            raise ValueError(f'{where}: timestamps: frame {i} is at {det.timestamps[i]:.6f} s, '
+                             f'sequence {name!r} frame {i} at {float(timestamps[i]):.6f} s '
+                             '(detections of another version of the sequence?)')

@@ -35,6 +35,8 @@ class FrameRecord:
         num_pts_feats: number of float32 columns ``C`` of the point file (≥ 4).
         gt: ground truth of the frame, or None for an unlabelled frame.
         sample_idx: the source dataset's id of the frame (int or str), for traceability.
+        num_points: points ``N`` the writer stored in the point file (checked when the file
+            is read, so a file truncated at a row boundary is caught), or None if unknown.
     """
 
     frame_idx: int
@@ -44,6 +46,7 @@ class FrameRecord:
     num_pts_feats: int = 4
     gt: Optional[GTInstances] = None
     sample_idx: Union[int, str, None] = None
+    num_points: Optional[int] = None
 
 
 @dataclass
@@ -108,6 +111,27 @@ class Sequence:
         """Class names that GT ``labels`` index into."""
         return self.metainfo['classes']
 
+    def gt_labels(self, i: int, classes: tuple = DEFAULT_CLASSES) -> np.ndarray:
+        """``(G,)`` int64 GT labels of frame ``i`` as indices into ``classes`` (default: the
+        project's ``Car, Pedestrian, Cyclist``), mapped **by name** from this sequence's
+        ``metainfo['classes']`` — a sequence listing its classes in another order gives the
+        same result; ``-1`` for a class not in ``classes``; empty for an unlabelled frame.
+
+        Raises:
+            ValueError: a stored label outside this sequence's class list, naming the frame.
+        """
+        gt = self.frames[i].gt
+        if gt is None or len(gt) == 0:
+            return np.zeros(0, np.int64)
+        own = list(self.classes)
+        if gt.labels.max() >= len(own):
+            raise ValueError(f'sequence {self.name!r}: frame {self.frames[i].frame_idx}: GT '
+                             f'label {int(gt.labels.max())} outside its {len(own)} classes '
+                             f'{own}')
+        mapping = np.array([list(classes).index(c) if c in classes else -1 for c in own],
+                           np.int64)
+        return mapping[gt.labels]
+
     def point_path(self, i: int) -> str:
         """Absolute path of frame ``i``'s point file."""
         path = self.frames[i].lidar_path
@@ -120,7 +144,8 @@ class Sequence:
 
         Raises:
             FileNotFoundError: naming the file and ``frames[i].lidar_path``.
-            ValueError: when the file size is not a multiple of ``num_pts_feats`` floats.
+            ValueError: when the file size is not a multiple of ``num_pts_feats`` floats, or
+                differs from the ``num_points`` recorded at write (truncated or replaced).
         """
         path = self.point_path(i)
         cols = self.frames[i].num_pts_feats
@@ -131,4 +156,9 @@ class Sequence:
         if raw.size % cols:
             raise ValueError(f'sequence {self.name!r}: frames[{i}].lidar_path: {path} holds '
                              f'{raw.size} floats, not a multiple of num_pts_feats={cols}')
+        expected = self.frames[i].num_points
+        if expected is not None and raw.size != expected * cols:
+            raise ValueError(f'sequence {self.name!r}: frames[{i}].lidar_points.num_points: '
+                             f'{path} holds {raw.size // cols} points, {expected} were written '
+                             '(truncated or replaced file)')
         return raw.reshape(-1, cols)

@@ -18,7 +18,14 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Union
 import numpy as np
 
 from ..utils.io import atomic_write
-from ._checks import as_array, check_boxes, check_finite, check_length, check_strictly_increasing
+from ._checks import (
+    as_array,
+    as_labels,
+    check_boxes,
+    check_finite,
+    check_length,
+    check_strictly_increasing,
+)
 
 
 class TrackSource(enum.IntEnum):
@@ -205,17 +212,16 @@ class TrackSet:
         try:
             data = np.load(path, allow_pickle=False)
             offsets = data['offsets']
-            k, rows = len(data['track_ids']), len(data['frame_idx'])
+            ids, frame_idx = data['track_ids'], data['frame_idx']
+            k, rows = len(ids), len(frame_idx)
             if (len(offsets) != k + 1 or offsets[0] != 0 or (np.diff(offsets) < 0).any()
                     or offsets[-1] != rows):
                 raise ValueError(f'offsets: expected {k + 1} non-decreasing values from 0 to '
                                  f'{rows} (the rows of frame_idx), got {offsets[:8].tolist()}')
-            tracks = []
-            for i, tid in enumerate(data['track_ids']):
-                s, e = int(offsets[i]), int(offsets[i + 1])
-                tracks.append(Track(str(tid), int(data['labels'][i]), data['frame_idx'][s:e],
-                                    data['boxes_world'][s:e], data['scores'][s:e],
-                                    data['source'][s:e]))
+            # each array is read once (indexing an NpzFile re-reads the member every time)
+            labels = check_length(as_labels(data['labels'], 'labels'), k, 'labels')
+            tracks = tracks_from_columns(ids, labels, offsets, frame_idx, data['boxes_world'],
+                                         data['scores'], data['source'], where='tracks')
             num_frames = int(data['num_frames'])
             metainfo = json.loads(str(data['metainfo']))
             return cls(str(data['sequence_name']), tracks,
@@ -227,3 +233,19 @@ class TrackSet:
         except (zipfile.BadZipFile, EOFError, OSError, IndexError) as err:
             raise ValueError(f'trackset file {path}: unreadable or inconsistent (truncated, not '
                              f'an .npz, or offsets beyond the arrays): {err!r}') from err
+
+
+def check_trackset_match(trackset: TrackSet, name: str, num_frames: int, where: str) -> None:
+    """Raise ``ValueError`` (prefixed ``where``) unless ``trackset`` belongs to the sequence
+    ``name`` of ``num_frames`` frames: same name, a recorded frame count (if any) equal to it,
+    and no box on a frame past its end."""
+    if trackset.sequence_name != name:
+        raise ValueError(f'{where}: trackset of sequence {trackset.sequence_name!r} does not '
+                         f'belong to sequence {name!r}')
+    if trackset.num_frames is not None and trackset.num_frames != num_frames:
+        raise ValueError(f'{where}: trackset made for {trackset.num_frames} frames, sequence '
+                         f'{name!r} has {num_frames}')
+    for t in trackset:
+        if len(t) and t.frame_idx[-1] >= num_frames:
+            raise ValueError(f'{where}: track {t.track_id!r} has frame {int(t.frame_idx[-1])}, '
+                             f'sequence {name!r} has {num_frames} frames')

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..geometry import point_box_pairs, transform_boxes, world_to_ego_boxes
 from ..geometry.transforms import ego_to_world_boxes, invert_pose
-from ..structures import Sequence, TrackSet
+from ..structures import Sequence, TrackSet, check_trackset_match
 from .track_database import TIME_ENCODING_SCALE
 
 CLASS_NAMES = ('Car', 'Pedestrian', 'Cyclist')
@@ -53,9 +53,8 @@ def build_sequence_track_data(sequence: Sequence, trackset: TrackSet, *,
         (or None), the metadata and :class:`BuildStats`.
     """
     import time
-    if trackset.sequence_name != sequence.name:
-        raise ValueError(f'trackset {trackset.sequence_name!r} does not belong to sequence '
-                         f'{sequence.name!r}')
+    check_trackset_match(trackset, sequence.name, len(sequence),
+                         f'trackset {trackset.sequence_name!r}')
     load = points or sequence.load_points
     rng = np.random.default_rng([seed, zlib.crc32(sequence.name.encode())])
     tracks = list(trackset)
@@ -139,12 +138,12 @@ def build_sequence_track_data(sequence: Sequence, trackset: TrackSet, *,
 
 def _sequence_gt(sequence: Sequence) -> Optional[dict]:
     frames, boxes, labels, tracks, nums = [], [], [], [], []
-    for f in sequence.frames:
+    for i, f in enumerate(sequence.frames):
         if f.gt is None or len(f.gt) == 0:
             continue
         frames.append(np.full(len(f.gt), f.frame_idx))
         boxes.append(ego_to_world_boxes(f.gt.bboxes_3d, f.ego2world))
-        labels.append(f.gt.labels)
+        labels.append(sequence.gt_labels(i))  # by name, project class order (-1: other)
         tracks.append(f.gt.track_ids)
         nums.append(f.gt.num_lidar_pts)
     if not frames:

@@ -1,9 +1,14 @@
-"""Atomic writes: a reader sees the old content or the new content, never a partial one."""
+"""Atomic writes (a reader sees the old content or the new content, never a partial one) and a
+checked ``.npz`` reader."""
 import contextlib
 import os
+import pickle
 import shutil
 import tempfile
-from typing import Iterator, Union
+import zipfile
+from typing import Any, Dict, Iterator, Sequence, Union
+
+import numpy as np
 
 PathLike = Union[str, os.PathLike]
 
@@ -63,3 +68,27 @@ def atomic_directory(path: PathLike) -> Iterator[str]:
     os.replace(tmp, path)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def read_npz(path: PathLike, names: Sequence[str], what: str = 'file') -> Dict[str, Any]:
+    """Every member ``names`` of the ``.npz`` at ``path``, each read once, as arrays.
+
+    Raises:
+        FileNotFoundError: naming ``what`` and the file.
+        ValueError: a missing member, or a truncated / zero-byte / non-npz file, naming the
+            file and the member (the cause chained) — never a raw ``BadZipFile``/``EOFError``.
+    """
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'{what} {path} does not exist')
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            files = list(data.files)
+            values = {n: data[n] for n in names if n in files}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, pickle.UnpicklingError) as err:
+        raise ValueError(f'{what} {path}: unreadable (truncated, empty or not an .npz): '
+                         f'{err!r}') from err
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise ValueError(f'{what} {path}: missing field(s) {missing} (has {sorted(files)})')
+    return values

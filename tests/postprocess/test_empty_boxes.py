@@ -67,5 +67,5 @@ def test_bad_input_is_named(tiny_sequence):
     with pytest.raises(ValueError, match="does not belong to sequence 'tiny'"):
         crop_track_points(other, seq)
     long = TrackSet('tiny', [Track('x', 0, [7], ts.tracks[0].boxes_world[:1], [0.5])])
-    with pytest.raises(ValueError, match='the sequence has 5 frames'):
+    with pytest.raises(ValueError, match="sequence 'tiny' has 5 frames"):
         crop_track_points(long, seq)

@@ -15,8 +15,13 @@ from typing import Sequence as Seq
 import numpy as np
 
 from ...geometry import world_to_ego_boxes
-from ...structures import Sequence, SequenceDetections, TrackSet
-from ...structures.sequence import DEFAULT_CLASSES
+from ...structures import (
+    Sequence,
+    SequenceDetections,
+    TrackSet,
+    check_detections_match,
+    check_trackset_match,
+)
 
 
 @dataclass
@@ -105,18 +110,9 @@ def _int_ids(values: np.ndarray, table: Dict[str, int]) -> np.ndarray:
     return out
 
 
-def class_index_map(names: Seq[str]) -> np.ndarray:
-    """``(len(names),)`` int64: the evaluation's class index (``Car, Pedestrian, Cyclist``) of
-    each name of a sequence's ``metainfo['classes']``, ``-1`` for a class it does not score —
-    GT labels are mapped **by name**, so a sequence listing its classes in another order is
-    scored right."""
-    return np.array([DEFAULT_CLASSES.index(c) if c in DEFAULT_CLASSES else -1
-                     for c in names], np.int64)
-
-
 def gt_eval_set(sequences: Seq[Sequence]) -> EvalSet:
     """GT of labelled frames (ego frame); labels mapped by class name
-    (:func:`class_index_map`); track ids mapped to ints per sequence order.
+    (:meth:`Sequence.gt_labels`); track ids mapped to ints per sequence order.
 
     Raises:
         ValueError: naming the sequence and frame when a GT label is outside the sequence's
@@ -125,18 +121,12 @@ def gt_eval_set(sequences: Seq[Sequence]) -> EvalSet:
     seq_index = {s.name: i for i, s in enumerate(sequences)}
     rows, table = [], {}
     for s in sequences:
-        mapping = class_index_map(s.classes)
-        for f in s.frames:
+        for i, f in enumerate(s.frames):
             gt = f.gt
             if gt is None or len(gt) == 0:
                 continue
-            if gt.labels.max() >= len(mapping):
-                raise ValueError(f'sequence {s.name!r}: frame {f.frame_idx}: GT label '
-                                 f'{int(gt.labels.max())} outside its {len(mapping)} classes '
-                                 f'{list(s.classes)}')
             n = len(gt)
-            rows.append((np.full(n, ids[(s.name, f.frame_idx)]), gt.bboxes_3d,
-                         mapping[gt.labels],
+            rows.append((np.full(n, ids[(s.name, f.frame_idx)]), gt.bboxes_3d, s.gt_labels(i),
                          np.ones(n), _int_ids(np.char.add(s.name + '/', gt.track_ids), table),
                          gt.num_lidar_pts, gt.difficulty, np.full(n, seq_index[s.name])))
     return _build(rows, ids, seq_index)
@@ -185,6 +175,7 @@ def trackset_eval_set(sequences: Seq[Sequence], tracksets: Seq[TrackSet],
         seq = by_name.get(ts.sequence_name)
         if seq is None:
             raise ValueError(f'trackset {ts.sequence_name!r}: no such GT sequence')
+        check_trackset_match(ts, seq.name, len(seq), f'trackset {ts.sequence_name!r}')
         for f, ft in ts.by_frame().items():
             keep = ft.scores >= min_score if min_score is not None else slice(None)
             boxes = world_to_ego_boxes(ft.boxes_world[keep], seq.frames[f].ego2world)
@@ -202,9 +193,8 @@ def detections_eval_set(sequences: Seq[Sequence],
         seq = by_name.get(det.sequence_name)
         if seq is None:
             raise ValueError(f'detections {det.sequence_name!r}: no such GT sequence')
-        if len(det) != len(seq):
-            raise ValueError(f'detections {det.sequence_name!r}: {len(det)} frames, the '
-                             f'sequence has {len(seq)}')
+        check_detections_match(det, seq.name, seq.timestamps,
+                               f'detections {det.sequence_name!r}')
         for f, fd in enumerate(det.frames):
             per_frame[(seq.name, f)] = (fd.bboxes_3d, fd.scores, fd.labels, None)
     return prediction_eval_set(sequences, per_frame)

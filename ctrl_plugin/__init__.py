@@ -11,6 +11,7 @@ compat.apply_all()
 from . import (  # noqa: E402
            data,
            detection,
+           engine,
            evaluation,
            geometry,
            models,
@@ -25,7 +26,7 @@ from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  #
 
 __version__ = '0.1.0'
 
-__all__ = ['apis', 'compat', 'data', 'detection', 'evaluation', 'geometry', 'models', 'postprocess',
+__all__ = ['apis', 'compat', 'data', 'detection', 'engine', 'evaluation', 'geometry', 'models', 'postprocess',
            'structures',
            'trackdata', 'tracking', 'SequenceFrameDataset', 'TrackDataset', 'WaymoStyleMetric',
            'BidirectionalImmortalTracker', 'BidirectionalTrackingHook', '__version__']

@@ -6,8 +6,12 @@ Example::
         --tracks work_dirs/main/tracks/val --out work_dirs/trackdata/val --split val
 
 Writes ``<out>/<sequence>.npz`` (see ``ctrl_plugin/trackdata/track_database.py``) and
-``<out>/manifest.json`` (what ``TrackDataset`` reads). Sequences already built are skipped
-(resumable) unless ``--overwrite``; ``--no-gt`` for unlabelled splits. Sequences run in
+``<out>/manifest.json`` (what ``TrackDataset`` reads). Each database records the build
+options and a key of its TrackSet's bytes; a rerun skips the databases that are current
+(resumable, also after a SIGKILL: the manifest is rewritten after every finished sequence, and
+a database is recognised by its own record), refuses when a database was built with other
+options (``--overwrite`` rebuilds) and rebuilds one whose TrackSet changed; ``--no-gt`` for
+unlabelled splits. Sequences run in
 ``--workers`` processes (one thread each); a progress bar counts sequences; the build and read
 times are printed per sequence.
 """
@@ -45,15 +49,34 @@ def build_one(job) -> dict:
     from ctrl_plugin.data import read_sequence
     from ctrl_plugin.structures import TrackSet
     from ctrl_plugin.trackdata import build_sequence_track_data, write_database
-    seq_dir, track_path, out_path, kw = job
+    seq_dir, track_path, out_path, kw, key = job
     seq = read_sequence(seq_dir)
     ts = TrackSet.load(track_path)
     records, gt, meta, stats = build_sequence_track_data(seq, ts, **kw)
-    write_database(out_path, seq.name, records, gt, meta)
-    return dict(name=seq.name, file=os.path.basename(out_path), tracks=stats.tracks,
-                proposals=stats.proposals, points=stats.points,
-                build_seconds=round(stats.build_seconds, 2),
-                read_seconds=round(stats.read_seconds, 2))
+    entry = dict(name=seq.name, file=os.path.basename(out_path), tracks=stats.tracks,
+                 proposals=stats.proposals, points=stats.points,
+                 build_seconds=round(stats.build_seconds, 2),
+                 read_seconds=round(stats.read_seconds, 2))
+    write_database(out_path, seq.name, records, gt,
+                   dict(meta, build_options=kw, input_key=key, manifest_entry=entry))
+    return entry
+
+
+def recorded(path: str):
+    """``(build_options, input_key, manifest_entry)`` a database recorded, or None when the
+    file is missing or unreadable (an unfinished or damaged output: rebuilt)."""
+    import zipfile
+
+    import numpy as np
+    if not os.path.isfile(path):
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data['meta']))
+    except (ValueError, OSError, KeyError, EOFError, zipfile.BadZipFile):
+        print(f'{path}: unreadable, rebuilt')
+        return None
+    return meta.get('build_options'), meta.get('input_key'), meta.get('manifest_entry')
 
 
 def main(argv=None) -> int:
@@ -65,38 +88,43 @@ def main(argv=None) -> int:
     if not names:
         raise SystemExit(f'--tracks {args.tracks}: no TrackSet files')
     manifest_path = os.path.join(args.out, 'manifest.json')
-    old = {}
-    if os.path.isfile(manifest_path):
-        from ctrl_plugin.trackdata import read_manifest
-        try:
-            old = {e['name']: e for e in read_manifest(manifest_path)['sequences']}
-        except ValueError as err:
-            if not args.overwrite:
-                raise SystemExit(f'{err}; rerun with --overwrite to rebuild the split') from None
     kw = dict(extra_width=args.extra_width, max_points=args.max_points, seed=args.seed,
               with_gt=not args.no_gt)
-    jobs, entries = [], {}
+    from ctrl_plugin.utils.io import atomic_write, content_key
+    jobs, entries, stale = [], {}, []
     for name in names:
         out_path = os.path.join(args.out, f'{name}.npz')
-        if os.path.isfile(out_path) and name in old and not args.overwrite:
-            entries[name] = old[name]
+        track_path = os.path.join(args.tracks, f'{name}.npz')
+        key = content_key([track_path])
+        rec = None if args.overwrite else recorded(out_path)
+        if rec is not None and rec[0] != kw:
+            stale.append(f'{name}.npz: {rec[0]}')
+        elif rec is not None and rec[1] == key and rec[2]:
+            entries[name] = rec[2]
             continue
         seq_dir = os.path.join(args.seq_root, name)
         if not os.path.isdir(seq_dir):
             raise FileNotFoundError(f'--seq-root {args.seq_root}: no sequence {name!r}')
-        jobs.append((seq_dir, os.path.join(args.tracks, f'{name}.npz'), out_path, kw))
+        jobs.append((seq_dir, track_path, out_path, kw, key))
+    if stale:
+        raise SystemExit(f'{args.out}: {len(stale)} database(s) were built with other options '
+                         f'than this run ({kw}), e.g. {stale[0]}; rerun with --overwrite to '
+                         'rebuild them, or write to another --out (nothing was changed)')
     print(f'{len(jobs)} sequence(s) to build, {len(entries)} already built')
-    results = run_jobs(build_one, jobs, args.workers)
-    for res in results:
-        entries[res['name']] = res
-        print(f"{res['name']}: {res['tracks']} tracks, {res['proposals']} proposals, "
-              f"{res['points']} points; build {res['build_seconds']} s, "
-              f"read {res['read_seconds']} s")
-    manifest = dict(split=args.split, sequences=[entries[n] for n in sorted(entries)],
-                    meta=dict(kw, seq_root=os.path.abspath(args.seq_root)))
-    from ctrl_plugin.utils.io import atomic_write
-    with atomic_write(manifest_path, 'w') as fh:
-        json.dump(manifest, fh, indent=1)
+
+    def write_manifest(res=None) -> None:
+        if res is not None:
+            entries[res['name']] = res
+            print(f"{res['name']}: {res['tracks']} tracks, {res['proposals']} proposals, "
+                  f"{res['points']} points; build {res['build_seconds']} s, "
+                  f"read {res['read_seconds']} s")
+        manifest = dict(split=args.split, sequences=[entries[n] for n in sorted(entries)],
+                        meta=dict(kw, seq_root=os.path.abspath(args.seq_root)))
+        with atomic_write(manifest_path, 'w') as fh:
+            json.dump(manifest, fh, indent=1)
+
+    run_jobs(build_one, jobs, args.workers, on_result=write_manifest)
+    write_manifest()
     print(f'manifest: {manifest_path}')
     return 0
 

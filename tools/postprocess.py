@@ -18,7 +18,6 @@ a progress bar counts sequences; ``--json`` writes per-class counts (boxes remov
 registered) and the time per step.
 """
 import argparse
-import hashlib
 import json
 import os
 import sys
@@ -80,10 +79,8 @@ def load_steps(args) -> list:
 
 def fingerprint(steps: list, gt_base: bool, in_path: str) -> str:
     """What an output depends on: the steps, the GT-base flag and the input file's bytes."""
-    h = hashlib.sha1(json.dumps([steps, gt_base], sort_keys=True, default=str).encode())
-    with open(in_path, 'rb') as fh:
-        h.update(fh.read())
-    return h.hexdigest()[:16]
+    from ctrl_plugin.utils.io import content_key
+    return content_key([in_path], [steps, gt_base])
 
 
 def up_to_date(out_path: str, key: str) -> bool:

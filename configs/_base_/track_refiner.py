@@ -42,16 +42,18 @@ test_pipeline = [dict(type='PackTrackInputs')]
 
 train_dataloader = dict(
     batch_size=batch_size, num_workers=2, persistent_workers=True,
-    sampler=dict(type='DefaultSampler', shuffle=True),
+    # (index, epoch) samples: augmentation seeded per sample and epoch (exact resume)
+    sampler=dict(type='EpochSeededSampler', shuffle=True),
     collate_fn=dict(type='collate_tracks'),
     dataset=dict(type='TrackDataset', ann_file=train_manifest, pipeline=train_pipeline,
-                 classes=class_names, repeat_factors=repeat_factors))
+                 classes=class_names, repeat_factors=repeat_factors,
+                 num_point_columns=point_columns))
 val_dataloader = dict(
     batch_size=32, num_workers=1, persistent_workers=True, drop_last=False,
     sampler=dict(type='DefaultSampler', shuffle=False),
     collate_fn=dict(type='collate_tracks'),
     dataset=dict(type='TrackDataset', ann_file=val_manifest, pipeline=test_pipeline,
-                 classes=class_names, test_mode=True))
+                 classes=class_names, test_mode=True, num_point_columns=point_columns))
 test_dataloader = val_dataloader
 val_evaluator = dict(type='TrackRefineMetric', seq_root=val_seq_root)
 test_evaluator = val_evaluator
@@ -76,6 +78,9 @@ default_hooks = dict(timer=dict(type='IterTimerHook'),
 env_cfg = dict(cudnn_benchmark=False, mp_cfg=dict(mp_start_method='fork', opencv_num_threads=0),
                dist_cfg=dict(backend='nccl'))
 log_processor = dict(type='LogProcessor', window_size=10, by_epoch=True)
+# main-process randomness (dropout, …) keyed by the iteration: a resumed run equals an
+# uninterrupted one (with the sampler above)
+custom_hooks = [dict(type='IterationSeedHook')]
 log_level = 'INFO'
 load_from = None
 resume = False

@@ -19,8 +19,10 @@ model = dict(feature_columns=waymo_feature_columns, tanh_columns=[3, 4],
              backbone=dict(in_channels=len(waymo_feature_columns)))
 
 train_dataloader = dict(dataset=dict(ann_file=train_manifest, classes=class_names,
+                                     num_point_columns=point_columns,
                                      repeat_factors=dict(Cyclist=10)))
-val_dataloader = dict(dataset=dict(ann_file=val_manifest, classes=class_names))
+val_dataloader = dict(dataset=dict(ann_file=val_manifest, classes=class_names,
+                                   num_point_columns=point_columns))
 test_dataloader = val_dataloader
 val_evaluator = dict(seq_root=val_seq_root)
 test_evaluator = val_evaluator

@@ -1,6 +1,7 @@
-"""Registered datasets (``DATASETS``) and track-sample transforms (``TRANSFORMS``)."""
-from . import transforms
+"""Registered datasets (``DATASETS``), samplers (``DATA_SAMPLERS``) and track-sample transforms
+(``TRANSFORMS``)."""
+from . import samplers, transforms
 from .sequence_frame_dataset import SequenceFrameDataset
 from .track_dataset import TrackDataset
 
-__all__ = ['transforms', 'SequenceFrameDataset', 'TrackDataset']
+__all__ = ['samplers', 'transforms', 'SequenceFrameDataset', 'TrackDataset']

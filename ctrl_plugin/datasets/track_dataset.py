@@ -15,6 +15,7 @@ pipeline) is a dict, everything in the track's reference pose (ego frame of its 
 ==================  ==========================================================================
 """
 import os
+import random
 from collections import OrderedDict
 from typing import Dict, List, Optional
 from typing import Sequence as Seq
@@ -53,6 +54,13 @@ class TrackDataset(BaseDataset):
             negatives — at test time every track is refined, false-positive-born ones included.
         sample_seed: seed of that draw.
         cache_size: open database files kept in memory per worker.
+        aug_seed: with :class:`EpochSeededSampler` (indices ``(index, epoch)``), the random
+            augmentation of a sample is seeded from ``(aug_seed, epoch, index)`` — a resumed
+            run draws what an uninterrupted one draws; a bare index leaves the generators as
+            they are (mmdet3d's behaviour).
+        num_point_columns: point columns the model expects (its backbone's ``in_channels``);
+            every database of the manifest must have that many (checked when the dataset is
+            built, naming the file), None: not checked.
     """
 
     METAINFO = dict(classes=CLASSES)
@@ -62,10 +70,26 @@ class TrackDataset(BaseDataset):
                  max_length: Optional[int] = None,
                  repeat_factors: Optional[Dict[str, int]] = None, skip_empty: bool = False,
                  min_observed: int = 0, low_observed_keep: float = 0.0, sample_seed: int = 0,
-                 cache_size: int = 4, **kwargs) -> None:
+                 cache_size: int = 4, aug_seed: int = 0,
+                 num_point_columns: Optional[int] = None, **kwargs) -> None:
+        unknown = [c for c in classes if c not in CLASSES]
+        if unknown:
+            raise ValueError(f'TrackDataset: classes: unknown class name(s) {unknown}; the '
+                             f'classes are {list(CLASSES)}')
         self.keep_classes = [CLASSES.index(c) for c in classes]
         self.max_length = max_length
         self.repeat_factors = dict(repeat_factors or {})
+        unknown = [c for c in self.repeat_factors if c not in CLASSES]
+        if unknown:
+            raise ValueError(f'TrackDataset: repeat_factors: unknown class name(s) {unknown}; '
+                             f'the classes are {list(CLASSES)}')
+        bad = {c: k for c, k in self.repeat_factors.items()
+               if not isinstance(k, int) or isinstance(k, bool) or k < 1}
+        if bad:
+            raise ValueError(f'TrackDataset: repeat_factors: repeat counts must be integers '
+                             f'>= 1, got {bad}')
+        self.num_point_columns = num_point_columns
+        self.aug_seed = int(aug_seed)
         self.skip_empty = skip_empty
         self.min_observed = min_observed
         if not 0.0 <= low_observed_keep <= 1.0:
@@ -91,7 +115,14 @@ class TrackDataset(BaseDataset):
         rng = np.random.default_rng(self.sample_seed)
         for item in manifest['sequences']:
             path = os.path.join(root, item['file'])
-            summary = TrackDatabase(path).summary()
+            db = TrackDatabase(path)
+            cols = db.meta.get('num_point_columns')
+            if self.num_point_columns is not None and cols != self.num_point_columns:
+                raise ValueError(f'TrackDataset: track database {path}: points have {cols} '
+                                 f'columns {db.meta.get("point_columns")}, the model expects '
+                                 f'num_point_columns={self.num_point_columns} (a database '
+                                 'built from sequences with other point columns?)')
+            summary = db.summary()
             for k, (label, frames, points, observed) in enumerate(zip(
                     summary['label'], summary['frames'], summary['points'],
                     summary['observed'])):
@@ -126,6 +157,17 @@ class TrackDataset(BaseDataset):
         else:
             self._cache.move_to_end(path)
         return db
+
+    def __getitem__(self, idx):
+        """Sample ``idx``; ``(idx, epoch)`` (from :class:`EpochSeededSampler`) first seeds
+        NumPy's and Python's generators from ``(aug_seed, epoch, idx)``."""
+        if isinstance(idx, tuple):
+            idx, epoch = idx
+            seed = int(np.random.SeedSequence([self.aug_seed, int(epoch), int(idx)])
+                       .generate_state(1)[0])
+            np.random.seed(seed)
+            random.seed(seed)
+        return super().__getitem__(idx)
 
     def entry(self, idx: int) -> dict:
         """Entry ``idx`` as listed, without reading its database: ``db``, ``track``,

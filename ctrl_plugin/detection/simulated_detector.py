@@ -266,7 +266,7 @@ class SimulatedDetector:
         """Fresh false positives of one frame; ``gt_index`` (the GT box of each point, or
         None: computed here for the points above the ground only)."""
         count = rng.poisson(cfg.fp_per_frame)
-        if count == 0:
+        if count == 0 or points is None or len(points) == 0:  # no points: nothing to mistake
             return
         ground = np.percentile(points[:, 2], 10)
         above = points[:, 2] > ground + cfg.ground_clearance

@@ -55,6 +55,7 @@ def build_sequence_track_data(sequence: Sequence, trackset: TrackSet, *,
     import time
     check_trackset_match(trackset, sequence.name, len(sequence),
                          f'trackset {trackset.sequence_name!r}')
+    _check_options(extra_width, max_points)
     load = points or sequence.load_points
     rng = np.random.default_rng([seed, zlib.crc32(sequence.name.encode())])
     tracks = list(trackset)
@@ -134,6 +135,23 @@ def build_sequence_track_data(sequence: Sequence, trackset: TrackSet, *,
                 extra_width=extra_width, max_points=max_points, seed=seed,
                 num_frames=len(sequence), classes=list(sequence.classes))
     return records, gt, meta, stats
+
+
+def _check_options(extra_width, max_points: int) -> None:
+    """Class names of a per-class ``extra_width`` must be known (a typo would silently fall
+    back to the default); widths ``>= 0``; ``max_points >= 1``."""
+    widths = extra_width if isinstance(extra_width, dict) else {'all': extra_width}
+    unknown = [c for c in widths if c not in CLASS_NAMES and not isinstance(extra_width,
+                                                                           (int, float))]
+    if unknown:
+        raise ValueError(f'extra_width: unknown class name(s) {unknown}; the classes are '
+                         f'{list(CLASS_NAMES)}')
+    bad = {c: w for c, w in widths.items()
+           if not isinstance(w, (int, float)) or isinstance(w, bool) or not w >= 0}
+    if bad:
+        raise ValueError(f'extra_width: widths must be numbers >= 0 (metres), got {bad}')
+    if not isinstance(max_points, (int, np.integer)) or max_points < 1:
+        raise ValueError(f'max_points: must be an integer >= 1, got {max_points!r}')
 
 
 def _sequence_gt(sequence: Sequence) -> Optional[dict]:

@@ -18,6 +18,7 @@ atomically), tracks packed with offsets:
 """
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
@@ -58,9 +59,25 @@ class TrackDatabase:
         self.path = os.fspath(path)
         if not os.path.isfile(self.path):
             raise FileNotFoundError(f'track database {self.path} does not exist')
-        with np.load(self.path, allow_pickle=False) as data:
-            self.data = {k: data[k] for k in data.files}
-        self.meta = json.loads(str(self.data['meta']))
+        try:
+            with np.load(self.path, allow_pickle=False) as data:
+                self.data = {k: data[k] for k in data.files}
+            self.meta = json.loads(str(self.data['meta']))
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as err:
+            raise ValueError(f'track database {self.path}: unreadable (truncated, not an .npz '
+                             f'or no meta): {err!r}; rebuild it with '
+                             'tools/create_track_data.py --overwrite') from err
+        missing = [k for k in ('track_ids', 'labels', 'ref_pose', 'prop_offsets', 'prop_boxes',
+                               'pts_offsets', 'points', 'point_frame') if k not in self.data]
+        if missing:
+            raise ValueError(f'track database {self.path}: missing field(s) {missing}')
+        for key, rows in (('prop_offsets', len(self.data['prop_boxes'])),
+                          ('pts_offsets', len(self.data['points']))):
+            off = self.data[key]
+            if (len(off) != len(self.data['track_ids']) + 1 or (off[:1] != 0).any()
+                    or (np.diff(off) < 0).any() or off[-1] != rows):
+                raise ValueError(f'track database {self.path}: {key}: inconsistent with the '
+                                 f'{len(self.data["track_ids"])} tracks and {rows} rows')
         self.has_gt = 'gt_frame' in self.data
 
     def __len__(self) -> int:

@@ -27,6 +27,7 @@ import numpy as np
 from mmdet3d.registry import TASK_UTILS
 
 from ..geometry import ego_to_world_boxes, iou_3d, near_pairs
+from ..geometry.transforms import check_pose
 from ..structures import FrameDetections, TrackSet, TrackSource
 from ..structures.track import tracks_from_columns
 from .association import affinity, associate, associate_sparse, nms_bev
@@ -109,7 +110,8 @@ class BidirectionalImmortalTracker:
     def update(self, frame_detections: FrameDetections, timestamp: float,
                ego2world: np.ndarray) -> FrameUpdate:
         """Track one frame. ``frame_detections`` are in the ego frame of ``ego2world``; the
-        input is not modified. Raises ``ValueError`` on a timestamp not after the previous."""
+        input is not modified. Raises ``ValueError`` (the tracker's state unchanged) on a
+        timestamp not after the previous, or a pose that is not a finite rigid transform."""
         frame = len(self.timestamps)
         timestamp = float(timestamp)
         if not np.isfinite(timestamp):
@@ -118,6 +120,7 @@ class BidirectionalImmortalTracker:
             raise ValueError(f'{self.sequence_name}: frame {frame}: timestamp {timestamp} is '
                              f'not after the previous one ({self.timestamps[-1]}); frames '
                              'must be given in time order')
+        ego2world = check_pose(ego2world, f'{self.sequence_name}: frame {frame}: ego2world')
         boxes = frame_detections.bboxes_3d
         if len(boxes) and not np.isfinite(boxes).all():
             raise ValueError(f'{self.sequence_name}: frame {frame}: detection boxes contain '

@@ -1,6 +1,8 @@
 """Atomic writes (a reader sees the old content or the new content, never a partial one) and a
 checked ``.npz`` reader."""
 import contextlib
+import hashlib
+import json
 import os
 import pickle
 import shutil
@@ -92,3 +94,15 @@ def read_npz(path: PathLike, names: Sequence[str], what: str = 'file') -> Dict[s
     if missing:
         raise ValueError(f'{what} {path}: missing field(s) {missing} (has {sorted(files)})')
     return values
+
+
+def content_key(paths: Sequence[PathLike], settings: Any = None) -> str:
+    """A short hex key of ``settings`` (JSON-able) and the bytes of the files ``paths``: what
+    an output depends on, stored in it so a rerun can tell a finished, current output from a
+    stale one."""
+    h = hashlib.sha1(json.dumps(settings, sort_keys=True, default=str).encode())
+    for path in paths:
+        with open(path, 'rb') as fh:
+            for block in iter(lambda: fh.read(1 << 20), b''):
+                h.update(block)
+    return h.hexdigest()[:16]

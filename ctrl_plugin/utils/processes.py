@@ -10,7 +10,7 @@ import os
 import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from typing import Callable, Sequence
+from typing import Callable, Optional, Sequence
 
 PR_SET_PDEATHSIG = 1
 
@@ -27,21 +27,27 @@ def die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def run_jobs(fn: Callable, jobs: Sequence, workers: int) -> list:
+def run_jobs(fn: Callable, jobs: Sequence, workers: int,
+             on_result: Optional[Callable] = None) -> list:
     """``[fn(job) for job in jobs]`` with a progress bar: in this process when ``workers <= 1``
     or there is one job, else in a pool of ``workers`` processes that die with this one
-    (:func:`die_with_parent`); results in job order."""
+    (:func:`die_with_parent`); results in job order. ``on_result(result)`` is called in this
+    process as each result arrives (e.g. to record finished work incrementally)."""
     from mmengine.utils import ProgressBar
     bar, results = ProgressBar(len(jobs)), []
     if workers <= 1 or len(jobs) <= 1:
         for job in jobs:
             results.append(fn(job))
+            if on_result is not None:
+                on_result(results[-1])
             bar.update()
     else:
         with ProcessPoolExecutor(workers, initializer=die_with_parent,
                                  initargs=(os.getpid(),)) as pool:
             for res in pool.map(fn, jobs):
                 results.append(res)
+                if on_result is not None:
+                    on_result(res)
                 bar.update()
     print()
     return results

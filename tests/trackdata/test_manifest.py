@@ -1,10 +1,5 @@
 """The track-database manifest reader: corrupt or malformed manifests are named."""
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 def test_corrupt_manifest_is_named(tmp_path):
@@ -23,11 +18,3 @@ def test_corrupt_manifest_is_named(tmp_path):
     bad.write_text('[]')
     with pytest.raises(ValueError, match='field "sequences"'):
         read_manifest(bad)
-    spec = importlib.util.spec_from_file_location('ctd', REPO / 'tools' / 'create_track_data.py')
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
-    (tmp_path / 'tracks').mkdir()
-    (tmp_path / 'tracks' / 'x.npz').write_bytes(b'')
-    with pytest.raises(SystemExit, match='rerun with --overwrite'):
-        tool.main(['--seq-root', str(tmp_path), '--tracks', str(tmp_path / 'tracks'), '--out',
-                   str(tmp_path)])

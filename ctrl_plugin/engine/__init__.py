@@ -1,0 +1,5 @@
+"""Runner extensions: hooks (``HOOKS``)."""
+from . import hooks
+from .hooks import IterationSeedHook
+
+__all__ = ['hooks', 'IterationSeedHook']

@@ -26,7 +26,7 @@ from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  #
 
 __version__ = '0.1.0'
 
-__all__ = ['apis', 'compat', 'data', 'detection', 'engine', 'evaluation', 'geometry', 'models', 'postprocess',
-           'structures',
-           'trackdata', 'tracking', 'SequenceFrameDataset', 'TrackDataset', 'WaymoStyleMetric',
-           'BidirectionalImmortalTracker', 'BidirectionalTrackingHook', '__version__']
+__all__ = ['apis', 'compat', 'data', 'detection', 'engine', 'evaluation', 'geometry', 'models',
+           'postprocess', 'structures', 'trackdata', 'tracking', 'SequenceFrameDataset',
+           'TrackDataset', 'WaymoStyleMetric', 'BidirectionalImmortalTracker',
+           'BidirectionalTrackingHook', '__version__']

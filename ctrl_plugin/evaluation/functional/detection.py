@@ -185,14 +185,46 @@ class DetectionResult:
 
 
 class FramePairs:
-    """IoU (3D and BEV) and heading weights of one frame and class (dense ``(P, G)``)."""
+    """IoU (3D and BEV) of one frame and class, stored sparse: only the candidate pairs
+    (circumscribed circles overlapping; every other pair has IoU exactly 0), so memory grows
+    with the pairs, not with ``P × G``. ``iou3d`` / ``ioubev`` give the dense ``(P, G)``
+    matrices on demand; :meth:`weight_at` the heading accuracy of given pairs.
 
-    __slots__ = ('pred', 'gt', 'iou3d', 'ioubev', 'weight')
+    Attributes:
+        pred, gt: ``(P,)`` / ``(G,)`` indices into the prediction / GT EvalSet.
+        pair_p, pair_g: ``(K,)`` local row / column of each candidate pair.
+        pair_iou3d, pair_ioubev: ``(K,)`` IoU of the pairs, clipped to ``[0, 1]``.
+        pred_yaw, gt_yaw: ``(P,)`` / ``(G,)`` headings, radians.
+    """
 
-    def __init__(self, pred: np.ndarray, gt: np.ndarray, iou3d: np.ndarray,
-                 ioubev: np.ndarray, weight: np.ndarray) -> None:
-        self.pred, self.gt = pred, gt
-        self.iou3d, self.ioubev, self.weight = iou3d, ioubev, weight
+    __slots__ = ('pred', 'gt', 'pair_p', 'pair_g', 'pair_iou3d', 'pair_ioubev', 'pred_yaw',
+                 'gt_yaw')
+
+    def __init__(self, pred: np.ndarray, gt: np.ndarray, pair_p: np.ndarray,
+                 pair_g: np.ndarray, pair_iou3d: np.ndarray, pair_ioubev: np.ndarray,
+                 pred_yaw: np.ndarray, gt_yaw: np.ndarray) -> None:
+        self.pred, self.gt, self.pair_p, self.pair_g = pred, gt, pair_p, pair_g
+        self.pair_iou3d, self.pair_ioubev = pair_iou3d, pair_ioubev
+        self.pred_yaw, self.gt_yaw = pred_yaw, gt_yaw
+
+    def _dense(self, values: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(self.pred), len(self.gt)))
+        out[self.pair_p, self.pair_g] = values
+        return out
+
+    @property
+    def iou3d(self) -> np.ndarray:
+        """``(P, G)`` 3D IoU (built on each access)."""
+        return self._dense(self.pair_iou3d)
+
+    @property
+    def ioubev(self) -> np.ndarray:
+        """``(P, G)`` BEV IoU (built on each access)."""
+        return self._dense(self.pair_ioubev)
+
+    def weight_at(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Heading accuracy (:func:`heading_weight`) of the pairs ``(rows[i], cols[i])``."""
+        return heading_weight(self.pred_yaw[rows], self.gt_yaw[cols])
 
 
 def class_pairs(gt: EvalSet, pred: EvalSet, label: int) -> Tuple[List[FramePairs], dict]:
@@ -225,15 +257,12 @@ def class_pairs(gt: EvalSet, pred: EvalSet, label: int) -> Tuple[List[FramePairs
         inter_b, inter_3 = parts.inter_bev, parts.inter_3d
         iou_b = inter_b / np.maximum(parts.area_a + parts.area_b - inter_b, 1e-8)
         iou_3 = inter_3 / np.maximum(parts.vol_a + parts.vol_b - inter_3, 1e-8)
+        iou_3, iou_b = np.clip(iou_3, 0, 1), np.clip(iou_b, 0, 1)
         start = 0
         for pp, gg, ii, jj in blocks:
             end = start + len(ii)
-            m3 = np.zeros((len(pp), len(gg)))
-            mb = np.zeros((len(pp), len(gg)))
-            m3[ii, jj] = iou_3[start:end]
-            mb[ii, jj] = iou_b[start:end]
-            weight = heading_weight(pred.boxes[pp][:, None, 6], gt.boxes[gg][None, :, 6])
-            frames.append(FramePairs(pp, gg, np.clip(m3, 0, 1), np.clip(mb, 0, 1), weight))
+            frames.append(FramePairs(pp, gg, ii, jj, iou_3[start:end], iou_b[start:end],
+                                     pred.boxes[pp, 6], gt.boxes[gg, 6]))
             start = end
     return frames, dict(gt=g, pred=p)
 
@@ -260,7 +289,7 @@ def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet
         m = match_all_cutoffs(iou, pred.scores[fp.pred], cutoffs, threshold)
         if m.pred.size == 0:
             continue
-        w = fp.weight[m.pred, m.gt]
+        w = fp.weight_at(m.pred, m.gt)
         l1 = gt.difficulty[fp.gt[m.gt]] < 2
         vals = np.stack([np.ones(m.pred.size), (w > 0).astype(float), np.where(w > 0, w, 0.0),
                          l1.astype(float)])

@@ -68,31 +68,100 @@ def match_all_cutoffs(iou: np.ndarray, scores: np.ndarray, cutoffs: np.ndarray,
     graph = coo_matrix((np.ones(ip.size), (ip, p + ig)), shape=(p + g, p + g))
     _, comp = connected_components(graph, directed=False)
     comp_p, comp_g = comp[:p], comp[p:]
-    rows = []
     pair_comp = comp_p[ip]
-    # fast path: components with exactly one admissible pair
+    # components with exactly one admissible pair: matched whenever the prediction is in
     pairs_per_comp = np.bincount(pair_comp, minlength=p + g)
     single = pairs_per_comp[pair_comp] == 1
-    rows.append((ip[single], ig[single], iou[ip[single], ig[single]],
-                 np.zeros(single.sum(), np.int64), n_in[ip[single]]))
-    for c in np.unique(pair_comp[~single]):
-        preds = np.flatnonzero(comp_p == c)
-        gts = np.flatnonzero(comp_g == c)
-        order = preds[np.argsort(-scores[preds], kind='stable')]
-        counts = n_in[order]
-        sub = iou[np.ix_(order, gts)]
-        weight = np.where(sub >= threshold, sub, 0.0)
-        for m in range(1, len(order) + 1):
-            hi = counts[m - 1]                       # prefix m holds while c < counts[m-1]
-            lo = counts[m] if m < len(order) else 0  # ... and c >= counts[m]
-            if hi <= lo:
-                continue
-            r, k = linear_sum_assignment(weight[:m], maximize=True)
-            ok = sub[r, k] >= threshold
-            r, k = r[ok], k[ok]
-            rows.append((order[r], gts[k], sub[r, k], np.full(r.size, lo, np.int64),
-                         np.full(r.size, hi, np.int64)))
+    rows = [(ip[single], ig[single], iou[ip[single], ig[single]],
+             np.zeros(single.sum(), np.int64), n_in[ip[single]])]
+    gts_per_comp = np.bincount(comp_g, minlength=p + g)
+    one_gt = ~single & (gts_per_comp[pair_comp] == 1)
+    if one_gt.any():
+        rows.append(_one_gt_components(ip[one_gt], ig[one_gt], pair_comp[one_gt], iou, scores,
+                                       n_in, threshold))
+    multi = np.unique(pair_comp[~single & ~one_gt])
+    if multi.size:
+        # members of each component, predictions in descending score order (one sort)
+        p_order = np.lexsort((-scores, comp_p))
+        p_start = np.searchsorted(comp_p[p_order], multi, 'left')
+        p_end = np.searchsorted(comp_p[p_order], multi, 'right')
+        g_order = np.argsort(comp_g, kind='stable')
+        g_start = np.searchsorted(comp_g[g_order], multi, 'left')
+        g_end = np.searchsorted(comp_g[g_order], multi, 'right')
+        out = ([], [], [], [], [])
+        for c in range(multi.size):
+            order = p_order[p_start[c]:p_end[c]]
+            gts = g_order[g_start[c]:g_end[c]]
+            _component(order, gts, iou, n_in, threshold, out)
+        if out[0]:
+            rows.append(tuple(np.concatenate(x) for x in out))
     cols = [np.concatenate(x) for x in zip(*rows)]
     return CutoffMatches(cols[0].astype(np.int64), cols[1].astype(np.int64),
                          cols[2].astype(np.float64), cols[3].astype(np.int64),
                          cols[4].astype(np.int64))
+
+
+def _one_gt_components(ip: np.ndarray, ig: np.ndarray, comp: np.ndarray, iou: np.ndarray,
+                       scores: np.ndarray, n_in: np.ndarray, threshold: float) -> tuple:
+    """All components with one GT and several predictions at once (vectorised): every
+    prediction of such a component is admissible to its GT, and the matching of a prefix of
+    the score-sorted predictions is the prefix's best-IoU prediction (first of ties). Inputs
+    are the components' pairs; returns the five CutoffMatches columns."""
+    order = np.lexsort((-scores[ip], comp))
+    ip, ig, comp = ip[order], ig[order], comp[order]
+    vals = iou[ip, ig]
+    start = np.r_[True, comp[1:] != comp[:-1]]
+    rank = np.cumsum(start) - 1                      # segment number, increasing
+    shifted = vals + 2.0 * rank                      # IoU <= 1: segments never mix
+    run = np.maximum.accumulate(shifted)
+    is_new = start | np.r_[True, shifted[1:] > run[:-1]]
+    best = np.maximum.accumulate(np.where(is_new, np.arange(len(vals)), 0))
+    counts = n_in[ip]
+    last = np.r_[~start[1:], False]                  # a next prefix exists in the segment
+    lo = np.where(last, np.r_[counts[1:], 0], 0)
+    keep = counts > lo
+    return ip[best[keep]], ig[keep], vals[best[keep]], lo[keep], counts[keep]
+
+
+def _component(order: np.ndarray, gts: np.ndarray, iou: np.ndarray, n_in: np.ndarray,
+               threshold: float, out: tuple) -> None:
+    """Matches of one connected component for each prefix of its score-sorted predictions
+    ``order`` (prefix ``m`` holds for cutoff indices ``[n_in[order[m]], n_in[order[m-1]])``),
+    appended to the five lists of ``out``. A component with one GT is matched to the best
+    prediction of each prefix (running argmax, no solver); others by the Hungarian solver
+    once per prefix."""
+    counts = n_in[order]
+    sub = iou[np.ix_(order, gts)]
+    lo_all = np.append(counts[1:], 0)
+    live = np.flatnonzero(counts > lo_all)          # prefixes m = k + 1 with a cutoff range
+    if live.size == 0:
+        return
+    if len(gts) == 1:
+        vals = np.where(sub[:, 0] >= threshold, sub[:, 0], -1.0)
+        run = np.maximum.accumulate(vals)
+        # first index reaching the running max = the prefix's argmax (first of ties)
+        is_new = np.r_[True, run[1:] > run[:-1]]
+        best = np.maximum.accumulate(np.where(is_new, np.arange(len(vals)), 0))
+        k = live[run[live] >= threshold]
+        out[0].append(order[best[k]])
+        out[1].append(np.full(k.size, gts[0]))
+        out[2].append(sub[best[k], 0])
+        out[3].append(lo_all[k])
+        out[4].append(counts[k])
+        return
+    weight = np.where(sub >= threshold, sub, 0.0)
+    r_all, k_all, lo, hi, sizes = [], [], [], [], []
+    for m in live + 1:
+        r, k = linear_sum_assignment(weight[:m], maximize=True)
+        ok = sub[r, k] >= threshold
+        r_all.append(r[ok])
+        k_all.append(k[ok])
+        lo.append(lo_all[m - 1])
+        hi.append(counts[m - 1])
+        sizes.append(int(ok.sum()))
+    r, k = np.concatenate(r_all), np.concatenate(k_all)
+    out[0].append(order[r])
+    out[1].append(gts[k])
+    out[2].append(sub[r, k])
+    out[3].append(np.repeat(lo, sizes).astype(np.int64))
+    out[4].append(np.repeat(hi, sizes).astype(np.int64))

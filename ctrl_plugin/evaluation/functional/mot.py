@@ -35,7 +35,7 @@ duplicate track ids inside one frame (the official op ignores all but one of the
 counts).
 """
 from dataclasses import dataclass
-from typing import Dict, NamedTuple, Tuple
+from typing import Dict, NamedTuple, Optional, Tuple
 from typing import Sequence as Seq
 
 import numpy as np
@@ -74,10 +74,29 @@ class MOTResult:
 
 @dataclass
 class _Frame:
+    """One frame of one class: ids, scores, and the IoU either as a dense ``(P, G)`` matrix
+    or as the sparse pairs of a :class:`~.detection.FramePairs` (memory ∝ pairs)."""
+
     gt_ids: np.ndarray
     pred_ids: np.ndarray
     pred_scores: np.ndarray
-    iou: np.ndarray
+    dense: Optional[np.ndarray] = None
+    pairs: Optional[object] = None
+
+    @property
+    def iou(self) -> np.ndarray:
+        """``(P, G)`` IoU (built on access when stored sparse)."""
+        return self.dense if self.dense is not None else self.pairs.iou3d
+
+    def admissible(self, thr: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows, columns and IoU of the pairs with ``IoU >= thr``, row-major order."""
+        if self.dense is not None:
+            ii, jj = np.nonzero(self.dense >= thr)
+            return ii, jj, self.dense[ii, jj]
+        fp = self.pairs
+        keep = np.flatnonzero(fp.pair_iou3d >= thr)
+        order = keep[np.lexsort((fp.pair_g[keep], fp.pair_p[keep]))]
+        return fp.pair_p[order], fp.pair_g[order], fp.pair_iou3d[order]
 
 
 def _frames(gt: EvalSet, pred: EvalSet, label: int, pairs: tuple = None) -> Dict[str, list]:
@@ -95,7 +114,7 @@ def _frames(gt: EvalSet, pred: EvalSet, label: int, pairs: tuple = None) -> Dict
     for fid in np.unique(np.concatenate([gt.frame_id[g], pred.frame_id[p]])).tolist():
         if fid in known:  # same selection and order as class_pairs: reuse its IoU
             fp = known[fid]
-            gi, pi, iou = fp.gt, fp.pred, fp.iou3d
+            gi, pi, iou = fp.gt, fp.pred, None
         else:
             gi = g_sort[np.searchsorted(g_f, fid, 'left'):np.searchsorted(g_f, fid, 'right')]
             pi = p_sort[np.searchsorted(p_f, fid, 'left'):np.searchsorted(p_f, fid, 'right')]
@@ -103,7 +122,8 @@ def _frames(gt: EvalSet, pred: EvalSet, label: int, pairs: tuple = None) -> Dict
                 pi) and len(gi) else np.zeros((len(pi), len(gi)))
         seq_name, frame_idx = keys.get(fid, ('?', fid))
         out.setdefault(seq_name, []).append((frame_idx, _Frame(
-            gt.track_ids[gi], pred.track_ids[pi], pred.scores[pi], iou)))
+            gt.track_ids[gi], pred.track_ids[pi], pred.scores[pi], iou,
+            known.get(fid) if iou is None else None)))
     return {k: [f for _, f in sorted(v, key=lambda t: t[0])] for k, v in out.items()}
 
 
@@ -181,12 +201,11 @@ def _count_waymo(sequences: Dict[str, list], cutoffs: np.ndarray, thr: float) ->
             go, po = go + len(gid), po + len(pid)
             inside = cutoffs[:, None] <= fr.pred_scores[None, :]          # (C, P)
             n_in = inside.sum(axis=1)
-            ii, jj = np.nonzero(fr.iou >= thr)
+            ii, jj, piou = fr.admissible(thr)
             if ii.size == 0:
                 tot.misses[:] += len(gid)
                 tot.fps[:] += n_in
                 continue
-            piou = fr.iou[ii, jj]
             pg, pp = gid[jj], pid[ii]                                     # (K,) track ids
             cont = inside[:, ii] & (gm[:, pg] == pp[None, :])             # (C, K)
             used_p = np.zeros_like(inside)
@@ -232,22 +251,37 @@ def _count_waymo(sequences: Dict[str, list], cutoffs: np.ndarray, thr: float) ->
 def _hungarian(matched: np.ndarray, avail: np.ndarray, cut_rows: np.ndarray, ii: np.ndarray,
                jj: np.ndarray, piou: np.ndarray) -> None:
     """Fill ``matched[c]`` for the cutoffs ``cut_rows`` whose available admissible pairs are
-    not one-to-one: one Hungarian solve per distinct availability row."""
+    not one-to-one: one solve per distinct availability row. The pairs of a GT whose
+    predictions have no other available GT (a star around the GT, the common case) take the
+    best-IoU prediction directly; only the remaining pairs go to the Hungarian solver."""
     uniq, inverse = np.unique(avail[cut_rows], axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    n_p, n_g = int(ii.max()) + 1, int(jj.max()) + 1
     for u, row in enumerate(uniq):
         ks = np.flatnonzero(row)
-        ps, pi = np.unique(ii[ks], return_inverse=True)
-        gs, gi = np.unique(jj[ks], return_inverse=True)
-        weight = np.zeros((len(ps), len(gs)))
-        weight[pi, gi] = piou[ks]
-        r, c = linear_sum_assignment(weight, maximize=True)
-        lookup = np.full((len(ps), len(gs)), -1)
-        lookup[pi, gi] = ks
-        chosen = lookup[r, c]
-        chosen = chosen[chosen >= 0]
-        for cut in cut_rows[inverse.ravel() == u]:
-            matched[cut, ks] = False
-            matched[cut, chosen] = True
+        p_k, g_k = ii[ks], jj[ks]
+        deg_p = np.bincount(p_k, minlength=n_p)
+        bad_g = np.bincount(g_k, weights=(deg_p[p_k] > 1).astype(float), minlength=n_g)
+        star = bad_g[g_k] == 0
+        s_ks = ks[star]
+        order = np.lexsort((-piou[s_ks], jj[s_ks]))
+        first = np.r_[True, jj[s_ks][order][1:] != jj[s_ks][order][:-1]]
+        chosen = [s_ks[order][first]]
+        rest = ks[~star]
+        if rest.size:
+            ps, pi = np.unique(ii[rest], return_inverse=True)
+            gs, gi = np.unique(jj[rest], return_inverse=True)
+            weight = np.zeros((len(ps), len(gs)))
+            weight[pi, gi] = piou[rest]
+            r, c = linear_sum_assignment(weight, maximize=True)
+            lookup = np.full((len(ps), len(gs)), -1)
+            lookup[pi, gi] = rest
+            picked = lookup[r, c]
+            chosen.append(picked[picked >= 0])
+        chosen = np.concatenate(chosen)
+        cuts = cut_rows[inverse == u]
+        matched[np.ix_(cuts, ks)] = False
+        matched[np.ix_(cuts, chosen)] = True
 
 
 def evaluate_mot(gt: EvalSet, pred: EvalSet, thresholds: Dict[str, float] = None,

@@ -1,0 +1,73 @@
+"""tools/create_track_data.py reruns (issue 16): finished databases are recognised without a
+manifest (a SIGKILL before the end), other options are refused, a changed TrackSet is rebuilt."""
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ctrl_plugin.data import write_sequence
+from ctrl_plugin.structures import FrameDetections, SequenceDetections
+from ctrl_plugin.tracking import track_sequence
+from tests.conftest import make_frames
+
+TOOLS = Path(__file__).resolve().parents[2] / 'tools'
+
+
+def tool():
+    spec = importlib.util.spec_from_file_location('ctd', TOOLS / 'create_track_data.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture
+def two_sequences(tmp_path):
+    (tmp_path / 'tracks').mkdir()
+    for name, seed in (('a', 0), ('b', 1)):
+        seq = write_sequence(tmp_path / 'seqs', name, make_frames(6, seed=seed), {})
+        det = SequenceDetections(name, [FrameDetections(f.gt.bboxes_3d, [0.9], f.gt.labels)
+                                        for f in seq.frames])
+        track_sequence(det, seq.timestamps, seq.poses).save(tmp_path / 'tracks' / f'{name}.npz')
+    return tmp_path
+
+
+def test_reruns(two_sequences, capsys):
+    tmp = two_sequences
+    out = tmp / 'db'
+    args = ['--seq-root', str(tmp / 'seqs'), '--tracks', str(tmp / 'tracks'), '--out', str(out),
+            '--workers', '1', '--max-points', '32']
+    ctd = tool()
+    assert ctd.main(args) == 0
+    first = json.loads((out / 'manifest.json').read_text())
+    assert [e['name'] for e in first['sequences']] == ['a', 'b']
+    stamp = (out / 'a.npz').stat().st_mtime_ns
+    # killed before the manifest was written: the databases are recognised from themselves
+    (out / 'manifest.json').unlink()
+    capsys.readouterr()
+    assert ctd.main(args) == 0
+    assert '0 sequence(s) to build, 2 already built' in capsys.readouterr().out
+    assert json.loads((out / 'manifest.json').read_text())['sequences'] == first['sequences']
+    assert (out / 'a.npz').stat().st_mtime_ns == stamp
+    # a corrupt manifest is rewritten from the databases
+    (out / 'manifest.json').write_text('{"sequences": [')
+    assert ctd.main(args) == 0
+    assert json.loads((out / 'manifest.json').read_text())['sequences'] == first['sequences']
+    # other options: refused, nothing changed; --overwrite rebuilds
+    other = [a if a != '32' else '16' for a in args]
+    with pytest.raises(SystemExit, match="other options than this run .*'max_points': 16"):
+        ctd.main(other)
+    assert (out / 'a.npz').stat().st_mtime_ns == stamp
+    assert ctd.main(other + ['--overwrite']) == 0
+    with np.load(out / 'a.npz') as data:
+        assert json.loads(str(data['meta']))['build_options']['max_points'] == 16
+    # a changed TrackSet: only that sequence is rebuilt
+    from ctrl_plugin.structures import TrackSet
+    ts = TrackSet.load(tmp / 'tracks' / 'b.npz')
+    TrackSet('b', ts.tracks[:0], ts.num_frames).save(tmp / 'tracks' / 'b.npz')
+    capsys.readouterr()
+    assert ctd.main(other) == 0
+    assert '1 sequence(s) to build, 1 already built' in capsys.readouterr().out
+    entries = {e['name']: e for e in json.loads((out / 'manifest.json').read_text())['sequences']}
+    assert entries['b']['tracks'] == 0 and entries['a']['tracks'] == 1

@@ -175,20 +175,24 @@ def reference_waymo_mot(gt, pred, cutoff, thr=0.7):
     return misses, fps, mism, matches
 
 
-def test_vectorised_walk_equals_per_cutoff_reference():
-    rng = np.random.default_rng(3)
+@pytest.mark.parametrize('seed, spacing, sparse', [(3, 3.0, False), (3, 3.0, True),
+                                                   (5, 1.5, True), (7, 1.0, True)])
+def test_vectorised_walk_equals_per_cutoff_reference(seed, spacing, sparse):
+    """Dense and sparse (class_pairs) IoU; 1–1.5 m spacing makes availability rows in which
+    no GT is a star (every prediction reaches two GT)."""
+    rng = np.random.default_rng(seed)
     n, objs = 25, 6
     frames, xs, ids, pf, px, pid, ps = [], [], [], [], [], [], []
     for f in range(n):
         for o in range(objs):
             if rng.random() < 0.9:
                 frames.append(f)
-                xs.append(o * 3.0)  # 3 m apart, 4 m long: neighbours overlap → conflicts
+                xs.append(o * spacing)  # 4 m long boxes: neighbours overlap → conflicts
                 ids.append(o)
             for dup in range(2):
                 if rng.random() < 0.6:
                     pf.append(f)
-                    px.append(o * 3.0 + rng.normal(0, 0.4))
+                    px.append(o * spacing + rng.normal(0, 0.4))
                     pid.append(int(rng.integers(0, 10)) * 10 + dup)
                     ps.append(float(rng.uniform(0, 1)))
     gt = tracks_set(frames, xs, ids, n_frames=n)
@@ -198,8 +202,10 @@ def test_vectorised_walk_equals_per_cutoff_reference():
     _, first = np.unique(key, return_index=True)
     pred = pred.select(np.isin(np.arange(len(pred)), first))
     cutoffs = np.round(np.linspace(0, 1, 21), 2)
+    from ctrl_plugin.evaluation.functional.detection import class_pairs
     from ctrl_plugin.evaluation.functional.mot import _count_waymo, _frames
-    counts = _count_waymo(_frames(gt, pred, 0), cutoffs, 0.7)
+    pairs = class_pairs(gt, pred, 0) if sparse else None
+    counts = _count_waymo(_frames(gt, pred, 0, pairs), cutoffs, 0.7)
     total = 0
     for c, cut in enumerate(cutoffs):
         misses, fps, mism, matches = reference_waymo_mot(gt, pred, cut)

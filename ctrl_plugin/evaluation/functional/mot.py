@@ -264,9 +264,10 @@ def _hungarian(matched: np.ndarray, avail: np.ndarray, cut_rows: np.ndarray, ii:
         bad_g = np.bincount(g_k, weights=(deg_p[p_k] > 1).astype(float), minlength=n_g)
         star = bad_g[g_k] == 0
         s_ks = ks[star]
-        order = np.lexsort((-piou[s_ks], jj[s_ks]))
-        first = np.r_[True, jj[s_ks][order][1:] != jj[s_ks][order][:-1]]
-        chosen = [s_ks[order][first]]
+        s_ks = s_ks[np.lexsort((-piou[s_ks], jj[s_ks]))]
+        first = np.ones(len(s_ks), bool)
+        first[1:] = jj[s_ks][1:] != jj[s_ks][:-1]
+        chosen = [s_ks[first]]
         rest = ks[~star]
         if rest.size:
             ps, pi = np.unique(ii[rest], return_inverse=True)

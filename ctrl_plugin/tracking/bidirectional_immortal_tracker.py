@@ -7,18 +7,36 @@ Per sequence, frame by frame (world frame, boxes ``(x, y, z_bottom, l, w, h, yaw
    BEV NMS) are matched by the Hungarian algorithm on 3D IoU (or GIoU), pairs below
    ``match_threshold`` rejected. Matched tracks are updated; unmatched detections start tracks
    (birth after one hit); unmatched tracks are **never deleted** — they keep being predicted.
+   A second round (``distance_round``, ours) matches the tracks and detections left over by
+   centre distance in BEV (Hungarian, class-specific gates): a track seen once has no
+   velocity yet, so an object moving more than its own size per frame relative to the sensor
+   would never overlap its prediction; its gate grows with ``max_speed · Δt``. Tracks lost for
+   longer than ``distance_max_lost_s`` take part only in the IoU round. With ``init_velocity``
+   a track's velocity is set from its first two observations.
 2. **Gap filling**: when a track is matched again after missing frames, the missing frames get
-   the motion model's prediction from the last observation (source ``FILLED``, score
-   ``last_score · fill_score_decay^k``, k = frames since that observation); the id is kept.
+   boxes (source ``FILLED``, score ``last_score · fill_score_decay^k``, k = frames since the
+   last observation); the id is kept. ``fill_mode='interpolate'`` (offline) puts them on the
+   line between the observations before and after the gap (centre and size linear in time,
+   heading along the shorter arc); ``'predict'`` (default, the paper's) is the motion model's
+   prediction from the last observation. Gaps longer than ``max_fill_gap`` frames are left
+   empty (None: any length, the paper).
 3. **Forward extension** (``finalize``): after its last observation a track whose span (first
    to last observation) exceeds ``long_track_frames`` is extended to the sequence end, others by
    ``extend_frames`` (``EXTENDED_FORWARD``, score ``last_score · extend_score_decay^k``).
+   Only tracks with at least ``min_extend_observations`` observations are extended (ours; 1 =
+   the paper, which also extends tracks born from one false positive).
 4. **Backtracing**: a second Kalman filter runs backward in time over the track's observations,
    from the last to the first, to estimate the state at the first observation; the track is
    then extended into the past with the same long/short policy (``EXTENDED_BACKWARD``).
 
+Defaults are the paper's behaviour (the numbers of the README's pipeline tables were made with
+them); :data:`OFFLINE_SETTINGS` switches on the issue-15 additions (chosen on the bench val
+split).
+
 Predicted boxes after the last observation that were never confirmed are discarded (the
-forward extension replaces them). Extensions never leave ``[0, num_frames)``.
+forward extension replaces them). Extensions never leave ``[0, num_frames)``. Tracks with
+fewer than ``min_hits`` observations are not output at all (1: every track, the paper; 2: a
+track must be confirmed by a second detection — its birth-frame box is then kept).
 """
 from typing import List, NamedTuple, Optional
 from typing import Sequence as Seq
@@ -31,7 +49,12 @@ from ..geometry.transforms import check_pose
 from ..structures import FrameDetections, TrackSet, TrackSource
 from ..structures.track import tracks_from_columns
 from .association import affinity, associate, associate_sparse, nms_bev
-from .motion_model import BatchedCVFilter, MotionModelConfig, state_to_box
+from .motion_model import BatchedCVFilter, MotionModelConfig
+from .track_filling import extend_states, interpolate_gaps
+
+#: the issue-15 additions (distance round, interpolated gaps, no extension of tracks seen once)
+OFFLINE_SETTINGS = dict(distance_round=True, init_velocity=True, fill_mode='interpolate',
+                        min_extend_observations=2)
 
 
 class FrameUpdate(NamedTuple):
@@ -66,6 +89,19 @@ class BidirectionalImmortalTracker:
         fill_score_decay, extend_score_decay: score factor per frame away from the nearest
             observation, for filled and extended boxes.
         motion: :class:`~.motion_model.MotionModelConfig` (P0, Q, R).
+        distance_round: run the centre-distance round after the IoU round.
+        distance_gates: per class index, metres: the largest BEV centre distance between a
+            track's prediction and a detection for a distance match.
+        max_speeds: per class index, m/s: the largest plausible speed relative to the world;
+            a track seen once (unknown velocity) may match within ``gate + max_speed · Δt``.
+        gate_growth: m/s: the gate of a track with a velocity grows by this per second lost.
+        distance_max_lost_s: tracks lost longer than this (seconds) take no distance matches.
+        fill_mode: ``'interpolate'`` (offline) or ``'predict'`` (the paper's).
+        max_fill_gap: longest gap filled, frames (None: any).
+        min_extend_observations: observations a track needs to be extended.
+        min_hits: observations a track needs to be output.
+        init_velocity: set a track's velocity from its first two observations (otherwise the
+            Kalman update with the large initial velocity variance estimates it).
     """
 
     def __init__(self, *, num_classes: int = 3, match_threshold: float = 0.1,
@@ -74,9 +110,34 @@ class BidirectionalImmortalTracker:
                  extend_forward: bool = True, backtrace: bool = True,
                  long_track_frames: int = 100, extend_frames: int = 20,
                  fill_score_decay: float = 0.9, extend_score_decay: float = 0.9,
-                 motion: Optional[dict] = None) -> None:
+                 motion: Optional[dict] = None, distance_round: bool = False,
+                 distance_gates: Seq[float] = (1.5, 0.8, 1.0),
+                 max_speeds: Seq[float] = (20.0, 3.0, 12.0), gate_growth: float = 2.0,
+                 distance_max_lost_s: float = 1.0, fill_mode: str = 'predict',
+                 max_fill_gap: Optional[int] = None, min_extend_observations: int = 1,
+                 min_hits: int = 1, init_velocity: bool = False) -> None:
         if match_metric not in ('iou', 'giou'):
             raise ValueError(f"match_metric must be 'iou' or 'giou', got {match_metric!r}")
+        if fill_mode not in ('interpolate', 'predict'):
+            raise ValueError(f"fill_mode must be 'interpolate' or 'predict', got {fill_mode!r}")
+        for name, vals in (('distance_gates', distance_gates), ('max_speeds', max_speeds)):
+            if len(vals) != num_classes or min(vals) < 0:
+                raise ValueError(f'{name}: expected {num_classes} values >= 0 (one per class), '
+                                 f'got {list(vals)}')
+        if max_fill_gap is not None and max_fill_gap < 0:
+            raise ValueError(f'max_fill_gap must be >= 0 or None, got {max_fill_gap}')
+        if min_hits < 1 or min_extend_observations < 1:
+            raise ValueError('min_hits and min_extend_observations must be >= 1')
+        self.distance_round = distance_round
+        self.distance_gates = np.asarray(distance_gates, np.float64)
+        self.max_speeds = np.asarray(max_speeds, np.float64)
+        self.gate_growth = float(gate_growth)
+        self.distance_max_lost_s = float(distance_max_lost_s)
+        self.fill_mode = fill_mode
+        self.max_fill_gap = max_fill_gap
+        self.min_extend_observations = int(min_extend_observations)
+        self.min_hits = int(min_hits)
+        self.init_velocity = bool(init_velocity)
         self.num_classes = num_classes
         self.match_threshold = match_threshold
         self.match_metric = match_metric
@@ -103,6 +164,7 @@ class BidirectionalImmortalTracker:
         self.last_score = np.zeros(0)
         self.last_state = np.zeros((0, 10))
         self.first_score = np.zeros(0)
+        self.num_obs = np.zeros(0, np.int64)
         # observations and fills, appended per frame: (rows, frames, boxes (·, 7), scores)
         self._obs: List[tuple] = []
         self._fills: List[tuple] = []
@@ -141,7 +203,7 @@ class BidirectionalImmortalTracker:
                 nms_keep[det[nms_bev(world[det], scores[det], self.nms_iou)]] = True
             keep &= nms_keep
         pairs = self._candidates(predicted, world, labels, keep)
-        matched_rows, matched_dets, new_dets, new_labels = [], [], [], []
+        matched_rows, matched_dets, new_dets = [], [], []
         for c in range(self.num_classes):
             det = np.flatnonzero((labels == c) & keep)
             rows = np.flatnonzero(self.labels == c)
@@ -149,15 +211,26 @@ class BidirectionalImmortalTracker:
             matched_rows.append(rows[result.track_idx])
             matched_dets.append(det[result.det_idx])
             new_dets.append(det[result.unmatched_dets])
-            new_labels.append(np.full(len(result.unmatched_dets), c, np.int64))
         rows = np.concatenate(matched_rows).astype(np.int64)
         dets = np.concatenate(matched_dets).astype(np.int64)
+        new_dets = np.concatenate(new_dets).astype(np.int64)
+        if self.distance_round and len(new_dets):
+            r2, d2 = self._distance_round(rows, new_dets, predicted, world, labels, timestamp)
+            rows, dets = np.concatenate([rows, r2]), np.concatenate([dets, d2])
+            new_dets = np.setdiff1d(new_dets, d2)
+        young = rows[self.num_obs[rows] == 1]
+        young_det = dets[self.num_obs[rows] == 1]
         self.kf.update(rows, world[dets])
+        if self.init_velocity and len(young):  # velocity from the first two observations
+            dt = timestamp - np.asarray(self.timestamps)[self.last_frame[young]]
+            self.kf.x[young, 7:10] = (world[young_det, :3] - self.last_state[young, :3]) / \
+                np.maximum(dt, 1e-6)[:, None]
         self._fill_gaps(rows, frame)
-        new = np.concatenate(new_dets).astype(np.int64)
+        new = new_dets
         new_rows = self.kf.add(world[new]) if len(new) else np.zeros(0, np.int64)
         if len(new):
-            self.labels = np.concatenate([self.labels, np.concatenate(new_labels)])
+            self.labels = np.concatenate([self.labels, labels[new].astype(np.int64)])
+            self.num_obs = np.concatenate([self.num_obs, np.zeros(len(new), np.int64)])
             self.last_frame = np.concatenate([self.last_frame, np.full(len(new), -1)])
             self.last_score = np.concatenate([self.last_score, np.zeros(len(new))])
             self.last_state = np.concatenate([self.last_state, np.zeros((len(new), 10))])
@@ -167,6 +240,7 @@ class BidirectionalImmortalTracker:
         self._obs.append((all_rows, np.full(len(all_rows), frame), world[all_dets],
                           scores[all_dets].astype(np.float64)))
         self.last_frame[all_rows] = frame
+        self.num_obs[all_rows] += 1
         self.last_score[all_rows] = scores[all_dets]
         self.last_state[all_rows] = self.kf.x[all_rows]
         assigned[all_dets] = all_rows
@@ -188,20 +262,23 @@ class BidirectionalImmortalTracker:
         first, last = frames[starts], frames[ends - 1]
         parts = [(rows, frames, boxes, scores,
                   np.full(len(rows), TrackSource.OBSERVED, np.int8))]
-        if self.fill_gaps and self._fills:
+        if self.fill_gaps and self.fill_mode == 'interpolate':
+            parts.append(self._interpolate(rows, frames, boxes, scores, stamps))
+        elif self.fill_gaps and self._fills:
             f_rows, f_frames, f_boxes, f_scores = self._concat(self._fills)
             parts.append((f_rows, f_frames, f_boxes, f_scores,
                           np.full(len(f_rows), TrackSource.FILLED, np.int8)))
         span = last - first + 1
         long = span > self.long_track_frames
+        extendable = (ends - starts) >= self.min_extend_observations
         if self.extend_forward:
             count = np.where(long, n - 1 - last, np.minimum(self.extend_frames, n - 1 - last))
-            count = np.minimum(count, len(stamps) - 1 - last)
+            count = np.minimum(count, len(stamps) - 1 - last) * extendable
             parts.append(self._extension(self.last_state, last, count, +1, stamps,
                                          self.last_score, TrackSource.EXTENDED_FORWARD))
         if self.backtrace and num_tracks:
             first_state = self._backtrace(rows, frames, boxes, starts, ends, stamps)
-            count = np.where(long, first, np.minimum(self.extend_frames, first))
+            count = np.where(long, first, np.minimum(self.extend_frames, first)) * extendable
             parts.append(self._extension(first_state, first, count, -1, stamps,
                                          self.first_score, TrackSource.EXTENDED_BACKWARD))
         cols = [np.concatenate([p[i] for p in parts]) for i in range(5)]
@@ -210,20 +287,27 @@ class BidirectionalImmortalTracker:
         bounds = np.searchsorted(cols[0], np.arange(num_tracks + 1))
         tracks = tracks_from_columns(np.arange(num_tracks), self.labels, bounds, *cols[1:],
                                      where=f'{self.sequence_name}: tracks')
+        if self.min_hits > 1:
+            tracks = [t for t, k in zip(tracks, ends - starts) if k >= self.min_hits]
         return TrackSet(self.sequence_name, tracks, n, dict(
             tracker='BidirectionalImmortalTracker', fill_gaps=self.fill_gaps,
             extend_forward=self.extend_forward, backtrace=self.backtrace,
-            long_track_frames=self.long_track_frames, extend_frames=self.extend_frames))
+            long_track_frames=self.long_track_frames, extend_frames=self.extend_frames,
+            fill_mode=self.fill_mode, max_fill_gap=self.max_fill_gap,
+            distance_round=self.distance_round,
+            min_extend_observations=self.min_extend_observations, min_hits=self.min_hits))
 
     # ------------------------------------------------------------------ internals
     def _candidates(self, predicted: np.ndarray, world: np.ndarray, labels: np.ndarray,
                     keep: np.ndarray) -> tuple:
         """Same-class (track, detection) pairs that can overlap, with their 3D IoU; for GIoU
         the dense matrix."""
+        if self.match_metric == 'giou':  # dense (T, D), also when either side is empty
+            if not len(predicted) or not len(world):
+                return np.zeros((len(predicted), len(world)))
+            return affinity(predicted, world, 'giou')
         if not len(predicted) or not keep.any():
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-        if self.match_metric == 'giou':
-            return affinity(predicted, world, 'giou')
         det_label = np.where(keep, labels, -1)  # dropped detections match no class
         ia, jb = near_pairs(predicted[:, :2], 0.5 * np.hypot(predicted[:, 3], predicted[:, 4]),
                             world[:, :2], 0.5 * np.hypot(world[:, 3], world[:, 4]),
@@ -249,6 +333,37 @@ class BidirectionalImmortalTracker:
         return associate_sparse(len(rows), len(det), ti[ok], dj[ok], aff[sel][ok],
                                 self.match_threshold)
 
+    def _distance_round(self, matched_rows: np.ndarray, free_dets: np.ndarray,
+                        predicted: np.ndarray, world: np.ndarray, labels: np.ndarray,
+                        timestamp: float) -> tuple:
+        """Second round: unmatched tracks (lost ≤ ``distance_max_lost_s``) × unmatched
+        detections of the same class, Hungarian on BEV centre distance within each track's
+        gate (see module doc); returns ``(rows, dets)`` of the new matches."""
+        empty = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        n = len(self.labels)
+        if n == 0:
+            return empty
+        free = np.ones(n, bool)
+        free[matched_rows] = False
+        stamps = np.asarray(self.timestamps)
+        lost_s = timestamp - stamps[np.maximum(self.last_frame, 0)]
+        rows = np.flatnonzero(free & (self.last_frame >= 0) & (lost_s <= self.distance_max_lost_s))
+        if not len(rows):
+            return empty
+        lab = self.labels[rows]
+        young = self.num_obs[rows] < 2
+        gate = self.distance_gates[lab] + np.where(
+            young, self.max_speeds[lab], self.gate_growth) * lost_s[rows]
+        dist = np.hypot(predicted[rows, None, 0] - world[None, free_dets, 0],
+                        predicted[rows, None, 1] - world[None, free_dets, 1])
+        ok = (dist <= gate[:, None]) & (lab[:, None] == labels[free_dets][None, :])
+        if not ok.any():
+            return empty
+        ti, dj = np.nonzero(ok)
+        res = associate_sparse(len(rows), len(free_dets), ti, dj,
+                               1.0 / (1.0 + dist[ti, dj]), 0.0)
+        return rows[res.track_idx], free_dets[res.det_idx]
+
     @staticmethod
     def _concat(chunks: List[tuple]) -> tuple:
         if not chunks:
@@ -259,8 +374,11 @@ class BidirectionalImmortalTracker:
     def _fill_gaps(self, rows: np.ndarray, frame: int) -> None:
         """Predicted boxes for the frames re-matched tracks missed (from each track's last
         observation's state), all rows at once."""
+        if not self.fill_gaps or self.fill_mode != 'predict':
+            return
         last = self.last_frame[rows]
-        gap_rows = rows[(last >= 0) & (frame - last > 1)]
+        longest = np.inf if self.max_fill_gap is None else self.max_fill_gap
+        gap_rows = rows[(last >= 0) & (frame - last > 1) & (frame - last - 1 <= longest)]
         if not len(gap_rows):
             return
         anchor = self.last_frame[gap_rows]
@@ -270,22 +388,17 @@ class BidirectionalImmortalTracker:
                                 TrackSource.FILLED, self.fill_score_decay)
         self._fills.append((gap_rows[fills[0]], fills[1], fills[2], fills[3]))
 
+    def _interpolate(self, rows, frames, boxes, scores, stamps) -> tuple:
+        """Filled boxes of every gap between observations (:func:`interpolate_gaps`)."""
+        return interpolate_gaps(rows, frames, boxes, scores, stamps, self.max_fill_gap,
+                                self.fill_score_decay)
+
     def _extension(self, states: np.ndarray, anchor: np.ndarray, count: np.ndarray,
                    direction: int, stamps: np.ndarray, base_score: np.ndarray,
                    source: TrackSource, decay: Optional[float] = None) -> tuple:
-        """Boxes of every track ``k`` predicted ``1 … count[k]`` frames from frame
-        ``anchor[k]`` (forward or backward); returns (k, frame, box, score, source) arrays."""
-        count = np.maximum(count, 0).astype(np.int64)
-        total = int(count.sum())
-        rows = np.repeat(np.arange(len(count)), count)
-        step = np.arange(total) - np.repeat(np.cumsum(count) - count, count) + 1
-        frames = anchor[rows] + direction * step
-        dts = stamps[frames] - stamps[anchor[rows]]
-        st = states[rows].copy()
-        st[:, :3] += dts[:, None] * st[:, 7:10]
-        return (rows, frames, state_to_box(st),
-                base_score[rows] * (self.extend_score_decay if decay is None else decay) ** step,
-                np.full(total, source, np.int8))
+        """Predicted boxes :func:`extend_states` (decay: ``extend_score_decay`` by default)."""
+        return extend_states(states, anchor, count, direction, stamps, base_score, source,
+                             self.extend_score_decay if decay is None else decay)
 
     def _backtrace(self, rows, frames, boxes, starts, ends, stamps) -> np.ndarray:
         """State at each track's first observation from a backward Kalman pass over its

@@ -91,9 +91,12 @@ def test_crossing_objects_keep_their_ids():
 def test_edge_cases():
     empty = run([FrameDetections.empty() for _ in range(5)])
     assert len(empty) == 0 and empty.num_frames == 5
-    one = run([FrameDetections.empty()] * 3 + frames_with({3}, 4)[3:] + [FrameDetections.empty()])
-    (t,) = one.tracks
+    single = [FrameDetections.empty()] * 3 + frames_with({3}, 4)[3:] + [FrameDetections.empty()]
+    (t,) = run(single, min_extend_observations=2).tracks
+    assert t.frame_idx.tolist() == [3]  # one observation: not extended (offline settings)
+    (t,) = run(single).tracks  # the paper (default): extended anyway
     assert t.frame_idx.tolist() == [0, 1, 2, 3, 4]  # ±20 clipped to the 5-frame sequence
+    assert len(run(single, min_hits=2)) == 0  # never confirmed: not output
     tracker = BidirectionalImmortalTracker()
     tracker.update(FrameDetections.empty(), 0.0, np.eye(4))
     with pytest.raises(ValueError, match='not after the previous'):

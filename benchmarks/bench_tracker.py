@@ -11,7 +11,9 @@ GPU for its tracker).
 **Quality** (needs ``data/synthetic/bench/val`` and its simulated detections, made by
 ``tools/synth.py`` and ``tools/simulate_detections.py``; paths below): MOTA / IDS at LEVEL_2
 and L2 3D APH for forward-only, forward + fill, forward + fill + forward extension and
-bidirectional tracking, and T-FN of the detections vs the tracker outputs (paper: vehicle
+bidirectional tracking (default settings = the paper's, and ``OFFLINE_SETTINGS``: the
+issue-15 distance round, velocity initialisation, interpolated gaps, extension of tracks seen
+at least twice), and T-FN of the detections vs the tracker outputs (paper: vehicle
 T-FN 2.05 % → 0.48 %). Prints tables; exits 1 when the speed target is missed.
 """
 import argparse
@@ -25,6 +27,7 @@ import torch
 
 from ctrl_plugin.structures import FrameDetections
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
+from ctrl_plugin.tracking.bidirectional_immortal_tracker import OFFLINE_SETTINGS
 
 TARGET_S = 1.0
 FRAMES = 200
@@ -78,6 +81,7 @@ VARIANTS = {
     'forward + fill': dict(fill_gaps=True, extend_forward=False, backtrace=False),
     'forward + fill + ext': dict(fill_gaps=True, extend_forward=True, backtrace=False),
     'bidirectional': dict(fill_gaps=True, extend_forward=True, backtrace=True),
+    'bidir, offline': dict(OFFLINE_SETTINGS),
 }
 
 

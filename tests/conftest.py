@@ -19,6 +19,15 @@ requires_pandaset = pytest.mark.skipif(
     reason=f'PandaSet sequence not found at {PANDASET_DIR} (set CTRL_SHARED to the shared/ dir)')
 
 
+def load_tool(name: str, folder: str = 'tools'):
+    """The script ``<repo>/<folder>/<name>.py`` imported as a module (its ``main`` callable)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(name, REPO / folder / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def make_frames(num_frames: int = 5, seed: int = 0, columns: int = 5):
     """A tiny synthetic sequence: one car driving at 10 m/s past a moving ego, 10 Hz.
 

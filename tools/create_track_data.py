@@ -65,16 +65,13 @@ def build_one(job) -> dict:
 def recorded(path: str):
     """``(build_options, input_key, manifest_entry)`` a database recorded, or None when the
     file is missing or unreadable (an unfinished or damaged output: rebuilt)."""
-    import zipfile
-
-    import numpy as np
+    from ctrl_plugin.utils.io import read_npz
     if not os.path.isfile(path):
         return None
     try:
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data['meta']))
-    except (ValueError, OSError, KeyError, EOFError, zipfile.BadZipFile):
-        print(f'{path}: unreadable, rebuilt')
+        meta = json.loads(str(read_npz(path, ['meta'], 'track database')['meta']))
+    except ValueError as err:
+        print(f'{err}: rebuilt')
         return None
     return meta.get('build_options'), meta.get('input_key'), meta.get('manifest_entry')
 

@@ -85,16 +85,14 @@ def fingerprint(steps: list, gt_base: bool, in_path: str) -> str:
 
 def up_to_date(out_path: str, key: str) -> bool:
     """True when ``out_path`` exists and was written for ``key`` (reads only its metainfo)."""
-    import zipfile
-
-    import numpy as np
+    from ctrl_plugin.utils.io import read_npz
     if not os.path.isfile(out_path):
         return False
     try:
-        with np.load(out_path, allow_pickle=False) as data:
-            return json.loads(str(data['metainfo'])).get('postprocess_key') == key
-    except (ValueError, OSError, KeyError, EOFError, zipfile.BadZipFile):
+        meta = json.loads(str(read_npz(out_path, ['metainfo'], 'trackset file')['metainfo']))
+    except ValueError:  # unreadable or not JSON: not up to date, rebuilt
         return False
+    return meta.get('postprocess_key') == key
 
 
 def process_one(job) -> dict:

@@ -9,13 +9,12 @@ that a detection file belongs to the sequence it is used with
 """
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Union
 
 import numpy as np
 
-from ..utils.io import atomic_write
+from ..utils.io import atomic_write, read_npz
 from ._checks import as_array, as_labels, check_boxes, check_finite, check_length
 
 
@@ -105,12 +104,10 @@ class SequenceDetections:
     def load(cls, path: Union[str, os.PathLike]) -> 'SequenceDetections':
         """Read a file written by :meth:`save`; errors name the file and field."""
         path = os.fspath(path)
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f'detections file {path} does not exist')
+        data = read_npz(path, ('sequence_name', 'num_frames', 'frame_idx', 'bbox_3d', 'score',
+                               'label', 'metainfo'), 'detections file', optional=('timestamps',))
         try:
-            data = np.load(path, allow_pickle=False)
             n = int(data['num_frames'])
-            # each member is read once (indexing an NpzFile re-reads it every time)
             frame_idx, boxes, score, label = (data[k] for k in ('frame_idx', 'bbox_3d',
                                                                   'score', 'label'))
             for key, arr in (('bbox_3d', boxes), ('score', score), ('label', label)):
@@ -125,16 +122,11 @@ class SequenceDetections:
                 sel = order[bounds[f]:bounds[f + 1]]
                 frames.append(FrameDetections(boxes[sel], score[sel], label[sel],
                                               field=f'frame {f}'))
-            stamps = data['timestamps'] if 'timestamps' in data.files else np.zeros(0)
+            stamps = data.get('timestamps', np.zeros(0))
             return cls(str(data['sequence_name']), frames, json.loads(str(data['metainfo'])),
                        stamps if len(stamps) else None)
-        except KeyError as err:
-            raise ValueError(f'detections file {path}: missing field {err}') from None
-        except ValueError as err:
-            raise ValueError(f'detections file {path}: {err}') from None
-        except (zipfile.BadZipFile, EOFError, OSError, IndexError) as err:
-            raise ValueError(f'detections file {path}: unreadable or inconsistent (truncated, not '
-                             f'an .npz, or offsets beyond the arrays): {err!r}') from err
+        except (ValueError, IndexError) as err:
+            raise ValueError(f'detections file {path}: {err}') from err
 
 
 def check_detections_match(det: SequenceDetections, name: str, timestamps: np.ndarray,

@@ -11,13 +11,12 @@ offsets), written atomically.
 import enum
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, Iterator, List, NamedTuple, Optional, Union
 
 import numpy as np
 
-from ..utils.io import atomic_write
+from ..utils.io import atomic_write, read_npz
 from ._checks import (
     as_array,
     as_labels,
@@ -116,6 +115,11 @@ def tracks_from_columns(track_ids, labels, offsets: np.ndarray, frame_idx: np.nd
             for k in range(len(offsets) - 1)]
 
 
+#: the members of a TrackSet file (:meth:`TrackSet.save`)
+TRACKSET_FIELDS = ('sequence_name', 'num_frames', 'track_ids', 'labels', 'offsets', 'frame_idx',
+                   'boxes_world', 'scores', 'source', 'metainfo')
+
+
 class FrameTracks(NamedTuple):
     """Boxes of all tracks in one frame (a MOT result row block); M = boxes in the frame."""
 
@@ -207,32 +211,23 @@ class TrackSet:
     def load(cls, path: Union[str, os.PathLike]) -> 'TrackSet':
         """Read a file written by :meth:`save` (FileNotFoundError/ValueError name the file)."""
         path = os.fspath(path)
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f'trackset file {path} does not exist')
+        data = read_npz(path, TRACKSET_FIELDS, 'trackset file')
         try:
-            data = np.load(path, allow_pickle=False)
-            offsets = data['offsets']
-            ids, frame_idx = data['track_ids'], data['frame_idx']
+            offsets, ids, frame_idx = data['offsets'], data['track_ids'], data['frame_idx']
             k, rows = len(ids), len(frame_idx)
             if (len(offsets) != k + 1 or offsets[0] != 0 or (np.diff(offsets) < 0).any()
                     or offsets[-1] != rows):
                 raise ValueError(f'offsets: expected {k + 1} non-decreasing values from 0 to '
                                  f'{rows} (the rows of frame_idx), got {offsets[:8].tolist()}')
-            # each array is read once (indexing an NpzFile re-reads the member every time)
             labels = check_length(as_labels(data['labels'], 'labels'), k, 'labels')
             tracks = tracks_from_columns(ids, labels, offsets, frame_idx, data['boxes_world'],
                                          data['scores'], data['source'], where='tracks')
             num_frames = int(data['num_frames'])
-            metainfo = json.loads(str(data['metainfo']))
             return cls(str(data['sequence_name']), tracks,
-                       None if num_frames < 0 else num_frames, metainfo)
-        except KeyError as err:
-            raise ValueError(f'trackset file {path}: missing field {err}') from None
-        except ValueError as err:
-            raise ValueError(f'trackset file {path}: {err}') from None
-        except (zipfile.BadZipFile, EOFError, OSError, IndexError) as err:
-            raise ValueError(f'trackset file {path}: unreadable or inconsistent (truncated, not '
-                             f'an .npz, or offsets beyond the arrays): {err!r}') from err
+                       None if num_frames < 0 else num_frames,
+                       json.loads(str(data['metainfo'])))
+        except (ValueError, IndexError) as err:
+            raise ValueError(f'trackset file {path}: {err}') from err
 
 
 def check_trackset_match(trackset: TrackSet, name: str, num_frames: int, where: str) -> None:

@@ -141,8 +141,7 @@ def _check_options(extra_width, max_points: int) -> None:
     """Class names of a per-class ``extra_width`` must be known (a typo would silently fall
     back to the default); widths ``>= 0``; ``max_points >= 1``."""
     widths = extra_width if isinstance(extra_width, dict) else {'all': extra_width}
-    unknown = [c for c in widths if c not in CLASS_NAMES and not isinstance(extra_width,
-                                                                           (int, float))]
+    unknown = [c for c in widths if c not in CLASS_NAMES] if widths is extra_width else []
     if unknown:
         raise ValueError(f'extra_width: unknown class name(s) {unknown}; the classes are '
                          f'{list(CLASS_NAMES)}')

@@ -18,7 +18,6 @@ atomically), tracks packed with offsets:
 """
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
@@ -26,7 +25,7 @@ import numpy as np
 
 from ..geometry import transform_boxes
 from ..geometry.transforms import invert_pose
-from ..utils.io import atomic_write
+from ..utils.io import atomic_write, read_npz
 
 TIME_ENCODING_SCALE = 0.01
 
@@ -57,20 +56,14 @@ class TrackDatabase:
 
     def __init__(self, path: str) -> None:
         self.path = os.fspath(path)
-        if not os.path.isfile(self.path):
-            raise FileNotFoundError(f'track database {self.path} does not exist')
-        try:
-            with np.load(self.path, allow_pickle=False) as data:
-                self.data = {k: data[k] for k in data.files}
-            self.meta = json.loads(str(self.data['meta']))
-        except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as err:
-            raise ValueError(f'track database {self.path}: unreadable (truncated, not an .npz '
-                             f'or no meta): {err!r}; rebuild it with '
-                             'tools/create_track_data.py --overwrite') from err
-        missing = [k for k in ('track_ids', 'labels', 'ref_pose', 'prop_offsets', 'prop_boxes',
-                               'pts_offsets', 'points', 'point_frame') if k not in self.data]
+        self.data = read_npz(self.path, None, 'track database')
+        missing = [k for k in ('meta', 'track_ids', 'labels', 'ref_pose', 'prop_offsets',
+                               'prop_boxes', 'pts_offsets', 'points', 'point_frame')
+                   if k not in self.data]
         if missing:
-            raise ValueError(f'track database {self.path}: missing field(s) {missing}')
+            raise ValueError(f'track database {self.path}: missing field(s) {missing}; rebuild '
+                             'it with tools/create_track_data.py --overwrite')
+        self.meta = json.loads(str(self.data['meta']))
         for key, rows in (('prop_offsets', len(self.data['prop_boxes'])),
                           ('pts_offsets', len(self.data['points']))):
             off = self.data[key]

@@ -91,6 +91,18 @@ def associate_sparse(num_tracks: int, num_dets: int, track_idx: np.ndarray,
                        np.flatnonzero(free_t), np.flatnonzero(free_d))
 
 
+def associate_by_distance(track_xy: np.ndarray, det_xy: np.ndarray, track_labels: np.ndarray,
+                          det_labels: np.ndarray, gates: np.ndarray) -> Association:
+    """Hungarian matching on BEV centre distance: pairs of the same label with distance
+    ``<= gates[track]`` (metres, ``(T,)``) are admissible, closer pairs preferred (affinity
+    ``1 / (1 + d)``); ``track_xy (T, 2)``, ``det_xy (D, 2)`` in one frame."""
+    dist = np.hypot(track_xy[:, None, 0] - det_xy[None, :, 0],
+                    track_xy[:, None, 1] - det_xy[None, :, 1])
+    ok = (dist <= gates[:, None]) & (track_labels[:, None] == det_labels[None, :])
+    ti, dj = np.nonzero(ok)
+    return associate_sparse(len(track_xy), len(det_xy), ti, dj, 1.0 / (1.0 + dist[ti, dj]), 0.0)
+
+
 def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
     """Greedy BEV-IoU NMS; returns the kept indices in descending score order."""
     if len(boxes) == 0:

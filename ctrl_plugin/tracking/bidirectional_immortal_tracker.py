@@ -48,7 +48,13 @@ from ..geometry import ego_to_world_boxes, iou_3d, near_pairs
 from ..geometry.transforms import check_pose
 from ..structures import FrameDetections, TrackSet, TrackSource
 from ..structures.track import tracks_from_columns
-from .association import affinity, associate, associate_sparse, nms_bev
+from .association import (
+    affinity,
+    associate,
+    associate_by_distance,
+    associate_sparse,
+    nms_bev,
+)
 from .motion_model import BatchedCVFilter, MotionModelConfig
 from .track_filling import extend_states, interpolate_gaps
 
@@ -218,12 +224,12 @@ class BidirectionalImmortalTracker:
             r2, d2 = self._distance_round(rows, new_dets, predicted, world, labels, timestamp)
             rows, dets = np.concatenate([rows, r2]), np.concatenate([dets, d2])
             new_dets = np.setdiff1d(new_dets, d2)
-        young = rows[self.num_obs[rows] == 1]
-        young_det = dets[self.num_obs[rows] == 1]
         self.kf.update(rows, world[dets])
-        if self.init_velocity and len(young):  # velocity from the first two observations
-            dt = timestamp - np.asarray(self.timestamps)[self.last_frame[young]]
-            self.kf.x[young, 7:10] = (world[young_det, :3] - self.last_state[young, :3]) / \
+        young = self.num_obs[rows] == 1  # seen once before this frame
+        if self.init_velocity and young.any():  # velocity from the first two observations
+            r, d = rows[young], dets[young]
+            dt = timestamp - np.asarray(self.timestamps)[self.last_frame[r]]
+            self.kf.x[r, 7:10] = (world[d, :3] - self.last_state[r, :3]) / \
                 np.maximum(dt, 1e-6)[:, None]
         self._fill_gaps(rows, frame)
         new = new_dets
@@ -263,7 +269,8 @@ class BidirectionalImmortalTracker:
         parts = [(rows, frames, boxes, scores,
                   np.full(len(rows), TrackSource.OBSERVED, np.int8))]
         if self.fill_gaps and self.fill_mode == 'interpolate':
-            parts.append(self._interpolate(rows, frames, boxes, scores, stamps))
+            parts.append(interpolate_gaps(rows, frames, boxes, scores, stamps,
+                                          self.max_fill_gap, self.fill_score_decay))
         elif self.fill_gaps and self._fills:
             f_rows, f_frames, f_boxes, f_scores = self._concat(self._fills)
             parts.append((f_rows, f_frames, f_boxes, f_scores,
@@ -351,17 +358,10 @@ class BidirectionalImmortalTracker:
         if not len(rows):
             return empty
         lab = self.labels[rows]
-        young = self.num_obs[rows] < 2
-        gate = self.distance_gates[lab] + np.where(
-            young, self.max_speeds[lab], self.gate_growth) * lost_s[rows]
-        dist = np.hypot(predicted[rows, None, 0] - world[None, free_dets, 0],
-                        predicted[rows, None, 1] - world[None, free_dets, 1])
-        ok = (dist <= gate[:, None]) & (lab[:, None] == labels[free_dets][None, :])
-        if not ok.any():
-            return empty
-        ti, dj = np.nonzero(ok)
-        res = associate_sparse(len(rows), len(free_dets), ti, dj,
-                               1.0 / (1.0 + dist[ti, dj]), 0.0)
+        gates = self.distance_gates[lab] + np.where(
+            self.num_obs[rows] < 2, self.max_speeds[lab], self.gate_growth) * lost_s[rows]
+        res = associate_by_distance(predicted[rows, :2], world[free_dets, :2], lab,
+                                    labels[free_dets], gates)
         return rows[res.track_idx], free_dets[res.det_idx]
 
     @staticmethod
@@ -387,11 +387,6 @@ class BidirectionalImmortalTracker:
                                 np.asarray(self.timestamps), self.last_score[gap_rows],
                                 TrackSource.FILLED, self.fill_score_decay)
         self._fills.append((gap_rows[fills[0]], fills[1], fills[2], fills[3]))
-
-    def _interpolate(self, rows, frames, boxes, scores, stamps) -> tuple:
-        """Filled boxes of every gap between observations (:func:`interpolate_gaps`)."""
-        return interpolate_gaps(rows, frames, boxes, scores, stamps, self.max_fill_gap,
-                                self.fill_score_decay)
 
     def _extension(self, states: np.ndarray, anchor: np.ndarray, count: np.ndarray,
                    direction: int, stamps: np.ndarray, base_score: np.ndarray,

@@ -8,7 +8,7 @@ import pickle
 import shutil
 import tempfile
 import zipfile
-from typing import Any, Dict, Iterator, Sequence, Union
+from typing import Any, Dict, Iterator, Optional, Sequence, Union
 
 import numpy as np
 
@@ -72,8 +72,11 @@ def atomic_directory(path: PathLike) -> Iterator[str]:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def read_npz(path: PathLike, names: Sequence[str], what: str = 'file') -> Dict[str, Any]:
-    """Every member ``names`` of the ``.npz`` at ``path``, each read once, as arrays.
+def read_npz(path: PathLike, names: Optional[Sequence[str]] = None, what: str = 'file',
+             optional: Sequence[str] = ()) -> Dict[str, Any]:
+    """Members of the ``.npz`` at ``path`` as arrays, each read once (indexing an ``NpzFile``
+    re-reads the member on every access): ``names`` (None: every member) plus those of
+    ``optional`` that are present.
 
     Raises:
         FileNotFoundError: naming ``what`` and the file.
@@ -86,11 +89,12 @@ def read_npz(path: PathLike, names: Sequence[str], what: str = 'file') -> Dict[s
     try:
         with np.load(path, allow_pickle=False) as data:
             files = list(data.files)
-            values = {n: data[n] for n in names if n in files}
+            wanted = files if names is None else [*names, *optional]
+            values = {n: data[n] for n in wanted if n in files}
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, pickle.UnpicklingError) as err:
         raise ValueError(f'{what} {path}: unreadable (truncated, empty or not an .npz): '
                          f'{err!r}') from err
-    missing = [n for n in names if n not in values]
+    missing = [n for n in names or () if n not in values]
     if missing:
         raise ValueError(f'{what} {path}: missing field(s) {missing} (has {sorted(files)})')
     return values

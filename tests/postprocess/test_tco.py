@@ -17,6 +17,7 @@ from ctrl_plugin.postprocess import (
 )
 from ctrl_plugin.postprocess.box_points import to_box_frame
 from ctrl_plugin.structures import GTInstances, Track, TrackSet
+from tests.conftest import load_tool
 
 
 def car_shape(n=600, seed=0):
@@ -172,8 +173,6 @@ def test_registered_optimizer_on_a_written_sequence(tmp_path):
 def test_shape_picture_before_after_and_gt(tmp_path):
     """tools/plot_tco_shapes.py draws the stacked shapes of a track before / after TCO and by
     its GT boxes; the TCO boxes stack the rigid shape tighter than the noisy ones."""
-    import importlib.util
-    from pathlib import Path
 
     from ctrl_plugin.postprocess import crop_track_points
     from ctrl_plugin.visualization.shapes import stack_shapes
@@ -193,11 +192,7 @@ def test_shape_picture_before_after_and_gt(tmp_path):
         pts = pts[pts[:, 2] > -0.78]          # not the ground under the car
         return float(cKDTree(dense).query(pts)[0].mean())
     assert spread(out) < 0.6 * spread(ts)
-    repo = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location('plot_tco_shapes',
-                                                  repo / 'tools' / 'plot_tco_shapes.py')
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool('plot_tco_shapes')
     png = tmp_path / 'shapes.png'
     assert tool.main(['--seq-root', str(tmp_path / 'seqs'), '--sequence', 'tco', '--before',
                       str(tmp_path / 'before'), '--after', str(tmp_path / 'after'), '--out',

@@ -1,21 +1,15 @@
 """A training run resumed from a checkpoint equals an uninterrupted one (issue 16): the
 augmentation is seeded per (epoch, sample) by EpochSeededSampler + TrackDataset, the
 main-process randomness per iteration by IterationSeedHook."""
-import importlib.util
 from pathlib import Path
 
 import pytest
 import torch
 from mmdet3d.registry import DATA_SAMPLERS, DATASETS, HOOKS
 
+from tests.conftest import load_tool
+
 REPO = Path(__file__).resolve().parents[2]
-
-
-def load_tool(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / 'tools' / f'{name}.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_sampler_yields_epoch_and_dataset_seeds_per_sample(tiny_track_db):

@@ -1,6 +1,5 @@
 """Every reader names the file and field of bad input (issue 16); each case asserts the error
 type and that the message names what is wrong."""
-import importlib.util
 import pickle
 import shutil
 from pathlib import Path
@@ -26,16 +25,7 @@ from ctrl_plugin.structures import (
 from ctrl_plugin.trackdata import TrackDatabase, build_sequence_track_data
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
 from ctrl_plugin.utils.io import read_npz
-from tests.conftest import make_frames
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def load_tool(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / 'tools' / f'{name}.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests.conftest import load_tool, make_frames
 
 
 def perfect_detections(seq, name=None):

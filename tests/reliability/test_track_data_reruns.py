@@ -1,8 +1,6 @@
 """tools/create_track_data.py reruns (issue 16): finished databases are recognised without a
 manifest (a SIGKILL before the end), other options are refused, a changed TrackSet is rebuilt."""
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,16 +8,7 @@ import pytest
 from ctrl_plugin.data import write_sequence
 from ctrl_plugin.structures import FrameDetections, SequenceDetections
 from ctrl_plugin.tracking import track_sequence
-from tests.conftest import make_frames
-
-TOOLS = Path(__file__).resolve().parents[2] / 'tools'
-
-
-def tool():
-    spec = importlib.util.spec_from_file_location('ctd', TOOLS / 'create_track_data.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests.conftest import load_tool, make_frames
 
 
 @pytest.fixture
@@ -38,7 +27,7 @@ def test_reruns(two_sequences, capsys):
     out = tmp / 'db'
     args = ['--seq-root', str(tmp / 'seqs'), '--tracks', str(tmp / 'tracks'), '--out', str(out),
             '--workers', '1', '--max-points', '32']
-    ctd = tool()
+    ctd = load_tool('create_track_data')
     assert ctd.main(args) == 0
     first = json.loads((out / 'manifest.json').read_text())
     assert [e['name'] for e in first['sequences']] == ['a', 'b']

@@ -1,21 +1,14 @@
 """The command-line tools, run in-process on small inputs."""
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ctrl_plugin.data import read_sequence
+from tests.conftest import load_tool
 from tests.data.test_waymo_infos import write_waymo
 
 TOOLS = Path(__file__).resolve().parents[2] / 'tools'
-
-
-def load_tool(name):
-    spec = importlib.util.spec_from_file_location(name, TOOLS / f'{name}.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_convert_waymo_copy_skip_and_overwrite(tmp_path, capsys):

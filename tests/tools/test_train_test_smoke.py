@@ -1,20 +1,13 @@
 """The smoke config end to end through the mmdet3d-style CLIs: train → checkpoint → test."""
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ctrl_plugin.structures import TrackSet
+from tests.conftest import load_tool
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def load_tool(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / 'tools' / f'{name}.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
@@ -84,10 +77,7 @@ def check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path):
     evaluate = load_tool('evaluate')
     assert evaluate.main(['--gt', str(seq_root), '--pred', str(tmp_path / 'refined'),
                           '--json', str(tmp_path / 'refined.json')]) == 0
-    spec = importlib.util.spec_from_file_location('bench_refiner',
-                                                  REPO / 'benchmarks' / 'bench_refiner.py')
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_tool('bench_refiner', 'benchmarks')
     js = str(tmp_path / 'refined.json')
 
     def run(fn, argv):

@@ -1,6 +1,4 @@
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,9 +16,7 @@ from ctrl_plugin.geometry.transforms import invert_pose
 from ctrl_plugin.structures import SequenceDetections, TrackSet
 from ctrl_plugin.trackdata import TrackDatabase, build_sequence_track_data, write_database
 from ctrl_plugin.tracking import track_sequence
-from tests.conftest import make_frames
-
-TOOLS = Path(__file__).resolve().parents[2] / 'tools'
+from tests.conftest import load_tool, make_frames
 
 
 @pytest.fixture
@@ -64,9 +60,7 @@ def test_crops_are_in_the_reference_pose(tracked):
 
 def test_tool_dataset_pipeline_and_collate(tracked):
     tmp, seq, ts = tracked
-    spec = importlib.util.spec_from_file_location('cdt', TOOLS / 'create_track_data.py')
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool('create_track_data')
     out = tmp / 'trackdata'
     args = ['--seq-root', str(tmp / 'seqs'), '--tracks', str(tmp / 'tracks'), '--out', str(out),
             '--workers', '1', '--max-points', '64']

@@ -1,5 +1,3 @@
-import importlib.util
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -12,9 +10,7 @@ from ctrl_plugin.data import write_sequence
 from ctrl_plugin.detection import SimulatedDetector
 from ctrl_plugin.structures import TrackSet
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
-from tests.conftest import make_frames
-
-TOOLS = Path(__file__).resolve().parents[2] / 'tools'
+from tests.conftest import load_tool, make_frames
 
 
 def sample(seq, f, det):
@@ -58,9 +54,7 @@ def test_track_tool_resumable(tmp_path, capsys):
     seq = write_sequence(tmp_path / 'seqs', 'tiny', make_frames(8), {})
     (tmp_path / 'dets').mkdir()
     SimulatedDetector().detect_sequence(seq).save(tmp_path / 'dets' / 'tiny.npz')
-    spec = importlib.util.spec_from_file_location('track', TOOLS / 'track.py')
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool('track')
     args = [str(tmp_path / 'dets'), '--seq-root', str(tmp_path / 'seqs'), '--out',
             str(tmp_path / 'tracks'), '--workers', '1']
     assert tool.main(args) == 0

@@ -1,12 +1,9 @@
 """Option value types: out-of-range values stop the tool with the option's name."""
-import importlib.util
-from pathlib import Path
 
 import pytest
 
 from ctrl_plugin.utils.cli import non_negative_float, non_negative_int, positive_int
-
-REPO = Path(__file__).resolve().parents[2]
+from tests.conftest import load_tool
 
 
 def test_value_types():
@@ -30,9 +27,7 @@ def test_value_types():
                      '--workers', '0'], '--workers'),
 ])
 def test_tools_refuse_out_of_range_options(tool, argv, option, capsys):
-    spec = importlib.util.spec_from_file_location(tool, REPO / 'tools' / f'{tool}.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_tool(tool)
     with pytest.raises(SystemExit) as exc:
         module.main(argv)
     assert exc.value.code == 2 and option in capsys.readouterr().err

@@ -127,27 +127,13 @@ def _component(order: np.ndarray, gts: np.ndarray, iou: np.ndarray, n_in: np.nda
                threshold: float, out: tuple) -> None:
     """Matches of one connected component for each prefix of its score-sorted predictions
     ``order`` (prefix ``m`` holds for cutoff indices ``[n_in[order[m]], n_in[order[m-1]])``),
-    appended to the five lists of ``out``. A component with one GT is matched to the best
-    prediction of each prefix (running argmax, no solver); others by the Hungarian solver
-    once per prefix."""
+    appended to the five lists of ``out``, by the Hungarian solver once per prefix (components
+    with one GT go to :func:`_one_gt_components` instead)."""
     counts = n_in[order]
     sub = iou[np.ix_(order, gts)]
     lo_all = np.append(counts[1:], 0)
     live = np.flatnonzero(counts > lo_all)          # prefixes m = k + 1 with a cutoff range
     if live.size == 0:
-        return
-    if len(gts) == 1:
-        vals = np.where(sub[:, 0] >= threshold, sub[:, 0], -1.0)
-        run = np.maximum.accumulate(vals)
-        # first index reaching the running max = the prefix's argmax (first of ties)
-        is_new = np.r_[True, run[1:] > run[:-1]]
-        best = np.maximum.accumulate(np.where(is_new, np.arange(len(vals)), 0))
-        k = live[run[live] >= threshold]
-        out[0].append(order[best[k]])
-        out[1].append(np.full(k.size, gts[0]))
-        out[2].append(sub[best[k], 0])
-        out[3].append(lo_all[k])
-        out[4].append(counts[k])
         return
     weight = np.where(sub >= threshold, sub, 0.0)
     r_all, k_all, lo, hi, sizes = [], [], [], [], []

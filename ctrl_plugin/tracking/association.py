@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..geometry import bev_iou, giou_3d, iou_3d
+from ..geometry import bev_iou, giou_3d, iou_3d, near_pairs
 
 
 class Association(NamedTuple):
@@ -91,6 +91,28 @@ def associate_sparse(num_tracks: int, num_dets: int, track_idx: np.ndarray,
                        np.flatnonzero(free_t), np.flatnonzero(free_d))
 
 
+def associate_cascade(num_tracks: int, num_dets: int, track_idx: np.ndarray,
+                      det_idx: np.ndarray, aff: np.ndarray, priority: np.ndarray,
+                      threshold: float = 0.1) -> Association:
+    """Two-tier :func:`associate_sparse`: the tracks with ``priority`` (``(T,)`` bool) are
+    matched first; the others then compete for the detections left."""
+    first = associate_sparse(num_tracks, num_dets, track_idx, det_idx,
+                             np.where(priority[track_idx], aff, 0.0), threshold)
+    taken_t = np.zeros(num_tracks, bool)
+    taken_t[first.track_idx] = True
+    taken_d = np.zeros(num_dets, bool)
+    taken_d[first.det_idx] = True
+    rest = ~taken_t[track_idx] & ~taken_d[det_idx]
+    second = associate_sparse(num_tracks, num_dets, track_idx[rest], det_idx[rest], aff[rest],
+                              threshold)
+    ti = np.concatenate([first.track_idx, second.track_idx])
+    di = np.concatenate([first.det_idx, second.det_idx])
+    taken_t[ti] = True
+    taken_d[di] = True
+    return Association(ti, di, np.concatenate([first.affinity, second.affinity]),
+                       np.flatnonzero(~taken_t), np.flatnonzero(~taken_d))
+
+
 def associate_by_distance(track_xy: np.ndarray, det_xy: np.ndarray, track_labels: np.ndarray,
                           det_labels: np.ndarray, gates: np.ndarray) -> Association:
     """Hungarian matching on BEV centre distance: pairs of the same label with distance
@@ -114,3 +136,59 @@ def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.n
         if keep[i]:
             keep[i + 1:] &= iou[i, i + 1:] <= iou_threshold
     return order[keep]
+
+
+def suppress_births(birth_boxes: np.ndarray, birth_scores: np.ndarray,
+                    birth_labels: np.ndarray, kept_boxes: np.ndarray, kept_labels: np.ndarray,
+                    iou_threshold) -> np.ndarray:
+    """Which unmatched detections may start a track: greedy in descending score, a birth
+    candidate ``(B, 7)`` is suppressed when its BEV IoU with a same-label box already kept —
+    a detection matched to a track in this frame (``kept_boxes (K, 7)``) or a higher-scored
+    birth — exceeds ``iou_threshold`` (a float, or one per label: indexable by label, None
+    for a label that is never suppressed). Returns a ``(B,)`` bool mask (True: may start a
+    track). Only pairs whose BEV circles overlap are compared (:func:`near_pairs`).
+
+    This is the duplicate rule of birth only: a detector's shifted second box of an object
+    that is already tracked starts no track of its own (NMS before association would instead
+    let a high-scored false positive suppress the true detection it overlaps)."""
+    b = len(birth_boxes)
+    allowed = np.ones(b, bool)
+    if b == 0:
+        return allowed
+    labels = np.asarray(birth_labels, np.int64)
+    if np.isscalar(iou_threshold):
+        thr = np.full(b, float(iou_threshold))
+    else:
+        per = np.array([np.nan if t is None else float(t) for t in iou_threshold])
+        thr = per[labels]
+    active = ~np.isnan(thr)
+    if not active.any():
+        return allowed
+    radius = 0.5 * np.hypot(birth_boxes[:, 3], birth_boxes[:, 4])
+    if len(kept_boxes):
+        ia, jb = near_pairs(birth_boxes[:, :2], radius, kept_boxes[:, :2],
+                            0.5 * np.hypot(kept_boxes[:, 3], kept_boxes[:, 4]), labels,
+                            kept_labels)
+        if len(ia):
+            over = bev_iou(birth_boxes[ia], kept_boxes[jb], aligned=True) > thr[ia]
+            allowed[ia[over]] = False
+    allowed |= ~active
+    ia, jb = near_pairs(birth_boxes[:, :2], radius, birth_boxes[:, :2], radius, labels, labels)
+    higher = (birth_scores[jb] > birth_scores[ia]) | (
+        (birth_scores[jb] == birth_scores[ia]) & (jb < ia))  # jb ranks before ia
+    ia, jb = ia[higher & active[ia]], jb[higher & active[ia]]
+    if len(ia):
+        over = bev_iou(birth_boxes[ia], birth_boxes[jb], aligned=True) > thr[ia]
+        ia, jb = ia[over], jb[over]
+        # greedy in rank order: a candidate falls when any higher-ranked survivor overlaps it
+        order = np.lexsort((np.arange(b), -birth_scores))
+        rank = np.empty(b, np.int64)
+        rank[order] = np.arange(b)
+        by = np.argsort(rank[ia], kind='stable')
+        ia, jb = ia[by], jb[by]
+        starts = np.searchsorted(rank[ia], rank[order])
+        ends = np.searchsorted(rank[ia], rank[order], side='right')
+        for k, i in enumerate(order):
+            if allowed[i] and starts[k] < ends[k] and allowed[jb[starts[k]:ends[k]]].any():
+                allowed[i] = False
+    return allowed

@@ -52,15 +52,19 @@ from .association import (
     affinity,
     associate,
     associate_by_distance,
+    associate_cascade,
     associate_sparse,
     nms_bev,
+    suppress_births,
 )
 from .motion_model import BatchedCVFilter, MotionModelConfig
 from .track_filling import extend_states, interpolate_gaps
 
-#: the issue-15 additions (distance round, interpolated gaps, no extension of tracks seen once)
+#: the issue-15 additions, chosen on the bench val split (README, "Tracker"): distance round,
+#: velocity from two observations, interpolated gaps, duplicate rule of birth, recent tracks
+#: first, and extensions whose score halves every frame
 OFFLINE_SETTINGS = dict(distance_round=True, init_velocity=True, fill_mode='interpolate',
-                        min_extend_observations=2)
+                        birth_iou=(0.4, 0.0, None), recent_first=True, extend_score_decay=0.5)
 
 
 class FrameUpdate(NamedTuple):
@@ -108,6 +112,14 @@ class BidirectionalImmortalTracker:
         min_hits: observations a track needs to be output.
         init_velocity: set a track's velocity from its first two observations (otherwise the
             Kalman update with the large initial velocity variance estimates it).
+        birth_iou: duplicate rule of birth (ours): an unmatched detection whose BEV IoU with a
+            same-class detection matched in this frame (or a higher-scored birth) exceeds this
+            starts no track and is dropped; a float, or one value per class (None: that class
+            is never suppressed); None: off (the paper).
+        recent_first: age-aware IoU round (ours, a matching cascade): tracks seen in the
+            previous frame are matched first; tracks lost longer take only the detections
+            those leave, so a coasting old track cannot take over an object that a live track
+            follows.
     """
 
     def __init__(self, *, num_classes: int = 3, match_threshold: float = 0.1,
@@ -121,7 +133,8 @@ class BidirectionalImmortalTracker:
                  max_speeds: Seq[float] = (20.0, 3.0, 12.0), gate_growth: float = 2.0,
                  distance_max_lost_s: float = 1.0, fill_mode: str = 'predict',
                  max_fill_gap: Optional[int] = None, min_extend_observations: int = 1,
-                 min_hits: int = 1, init_velocity: bool = False) -> None:
+                 min_hits: int = 1, init_velocity: bool = False,
+                 birth_iou=None, recent_first: bool = False) -> None:
         if match_metric not in ('iou', 'giou'):
             raise ValueError(f"match_metric must be 'iou' or 'giou', got {match_metric!r}")
         if fill_mode not in ('interpolate', 'predict'):
@@ -144,6 +157,11 @@ class BidirectionalImmortalTracker:
         self.min_extend_observations = int(min_extend_observations)
         self.min_hits = int(min_hits)
         self.init_velocity = bool(init_velocity)
+        if birth_iou is not None and not np.isscalar(birth_iou) and len(birth_iou) != num_classes:
+            raise ValueError(f'birth_iou: expected a float or {num_classes} values (one per '
+                             f'class, None: no suppression), got {birth_iou!r}')
+        self.birth_iou = birth_iou
+        self.recent_first = bool(recent_first)
         self.num_classes = num_classes
         self.match_threshold = match_threshold
         self.match_metric = match_metric
@@ -224,6 +242,10 @@ class BidirectionalImmortalTracker:
             r2, d2 = self._distance_round(rows, new_dets, predicted, world, labels, timestamp)
             rows, dets = np.concatenate([rows, r2]), np.concatenate([dets, d2])
             new_dets = np.setdiff1d(new_dets, d2)
+        if self.birth_iou is not None and len(new_dets):
+            allowed = suppress_births(world[new_dets], scores[new_dets], labels[new_dets],
+                                      world[dets], labels[dets], self.birth_iou)
+            new_dets = new_dets[allowed]
         self.kf.update(rows, world[dets])
         young = self.num_obs[rows] == 1  # seen once before this frame
         if self.init_velocity and young.any():  # velocity from the first two observations
@@ -337,8 +359,12 @@ class BidirectionalImmortalTracker:
         det_pos[det] = np.arange(len(det))
         ti, dj = row_pos[ia[sel]], det_pos[jb[sel]]
         ok = (ti >= 0) & (dj >= 0)
-        return associate_sparse(len(rows), len(det), ti[ok], dj[ok], aff[sel][ok],
-                                self.match_threshold)
+        ti, dj, af = ti[ok], dj[ok], aff[sel][ok]
+        if not self.recent_first:
+            return associate_sparse(len(rows), len(det), ti, dj, af, self.match_threshold)
+        recent = self.last_frame[rows] >= len(self.timestamps) - 2  # seen in the last frame
+        return associate_cascade(len(rows), len(det), ti, dj, af, recent,
+                                 self.match_threshold)
 
     def _distance_round(self, matched_rows: np.ndarray, free_dets: np.ndarray,
                         predicted: np.ndarray, world: np.ndarray, labels: np.ndarray,

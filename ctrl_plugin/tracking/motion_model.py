@@ -151,9 +151,11 @@ class BatchedCVFilter:
         z = box_to_state(boxes)[:, :DIM_Z]
         x, p = self.x[rows].copy(), self.P[rows]
         x[:, 3] = align_heading(x[:, 3], z[:, 3])
-        s = p[:, :DIM_Z, :DIM_Z] + np.eye(DIM_Z) * self.cfg.r
-        # K = P Hᵀ S⁻¹ = (S⁻¹ H P)ᵀ, P and S symmetric: one batched solve
-        k = np.linalg.solve(s, p[:, :DIM_Z, :]).transpose(0, 2, 1)
+        # S = H P Hᵀ + R is diagonal: P0, Q and R are, and F couples each position only with
+        # its own velocity, so no two measured components ever correlate; K = P Hᵀ S⁻¹ is
+        # then a column scaling (the general solve cost 60 % of the tracker's update time)
+        diag = np.arange(DIM_Z)
+        k = p[:, :, :DIM_Z] / (p[:, diag, diag] + self.cfg.r)[:, None, :]
         y = z - x[:, :DIM_Z]
         x = x + np.einsum('tij,tj->ti', k, y)
         # P − K H P (equal to filterpy's Joseph form for the optimal gain, to rounding)

@@ -59,6 +59,9 @@ PRESETS: Dict[str, SynthConfig] = {
                         lidar=LidarConfig(azimuth_steps=1000),
                         splits={'train': [0], 'val': [1000]}),
     'bench': SynthConfig(splits=dict(BENCH_SPLITS)),
+    # the bench world plus 12 fast road-crossing cyclists per sequence (issue 15), same seeds
+    'bench_crossing': SynthConfig(world=WorldConfig(num_fast_crossers=12),
+                                  splits={k: v for k, v in BENCH_SPLITS.items() if k != 'train'}),
     # the world before issue 11 (clutter reflectivity one constant per kind), same seeds
     'bench_v1': SynthConfig(world=WorldConfig(clutter_reflectivity=None),
                             splits=dict(BENCH_SPLITS)),
@@ -142,12 +145,20 @@ def generate_frames(seed: int, cfg: Optional[SynthConfig] = None) -> Iterator[Fr
         yield FrameData(i * cfg.world.dt, pose, sc.points, gt, i)
 
 
+#: WorldConfig fields added after sequences were cached: at these values they are left out of
+#: :func:`config_hash`, so the cached worlds stay valid (the world is the same)
+_HASH_NEUTRAL_DEFAULTS = {'num_fast_crossers': 0}
+
+
 def config_hash(cfg: SynthConfig) -> str:
     """Short hash of everything that shapes a sequence (world, sensor, ranges; not the
     split lists): a cached sequence with another hash is out of date."""
     import hashlib
     key = repr((cfg.world, cfg.lidar, cfg.gt_range, cfg.scene_range, cfg.ground_tile,
                 cfg.ground_step))
+    for name, default in _HASH_NEUTRAL_DEFAULTS.items():  # fields added later, at default
+        if getattr(cfg.world, name) == default:
+            key = key.replace(f', {name}={default!r}', '', 1)
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 

@@ -52,6 +52,11 @@ class WorldConfig:
             overlapping the agents' ``U(0.3, 0.9)`` so that intensity alone is no objectness
             cue; ``None``: one constant per kind (pole 0.6, wall 0.25, vegetation 0.15; the
             worlds before issue 11).
+        num_fast_crossers: cyclists that cross the road at right angles at 8–13 m/s
+            (0.8–1.3 m per frame, more than their 0.7 m width) — the fast-relative-motion case
+            of the tracker (issue 15); drawn from a stream of their own after everything else,
+            so a world with them is the same world plus the crossers. They stay on for a
+            single crossing (kerb to kerb plus 10 m each side).
     """
 
     num_frames: int = 200
@@ -69,6 +74,7 @@ class WorldConfig:
     num_walls: int = 14
     num_blobs: int = 30
     clutter_reflectivity: Optional[Tuple[float, float]] = (0.1, 0.9)
+    num_fast_crossers: int = 0
 
 
 @dataclass
@@ -153,6 +159,8 @@ class World:
             own = np.random.default_rng([seed, 104729])
             for obj in self.statics:
                 obj.reflectivity = float(own.uniform(lo, hi))
+        if c.num_fast_crossers:
+            self._make_fast_crossers(np.random.default_rng([seed, 15485863]))
 
     # -- ground ---------------------------------------------------------------------------
     def ground_z(self, x, y):
@@ -259,6 +267,32 @@ class World:
             reverse = side > 0
             s = s0 - v * t if reverse else s0 + v * t
             self._add(2, s, np.full(len(t), side * 7.6), reverse)
+
+    def _make_fast_crossers(self, rng: np.random.Generator) -> None:
+        """Cyclists crossing the road at right angles, fast (see :class:`WorldConfig`), each
+        at a random place ahead of or behind the ego and a random start time."""
+        n, t = self.cfg.num_frames, self.t
+        s_lo, s_hi = self.span
+        for _ in range(self.cfg.num_fast_crossers):
+            speed = rng.uniform(8.0, 13.0)
+            side = rng.choice([-1.0, 1.0])
+            half = 22.0  # from d = ±22 m to ∓22 m: kerb to kerb plus 10 m each side
+            start = rng.uniform(0.0, max(t[-1] - 2 * half / speed, 0.0))
+            d = side * (half - speed * (t - start))
+            active = (t >= start) & (np.abs(d) <= half)
+            if not active.any():
+                continue
+            s = np.full(n, rng.uniform(s_lo + 40.0, s_hi - 40.0))
+            agent = self._add(2, s, np.clip(d, -half, half), False,
+                              size=self._size_from(rng, 2), active=active)
+            # heading across the road, in the direction of travel
+            x, y, h = self.road.point(s, d)
+            agent.yaw = (h - side * math.pi / 2 + math.pi) % (2 * math.pi) - math.pi
+            agent.x, agent.y = x, y
+
+    @staticmethod
+    def _size_from(rng: np.random.Generator, label: int) -> Tuple[float, float, float]:
+        return tuple(float(max(0.3, rng.normal(m, sd))) for m, sd in SIZE_PRIORS[label])
 
     def _turn_off(self, agent: Agent, v: np.ndarray) -> None:
         """From a random frame on, the car turns at constant rate by ±90° and drives on."""

@@ -114,3 +114,25 @@ def test_clutter_reflectivity_is_drawn_per_object_without_changing_the_scene():
     assert len({o.reflectivity for o in old.statics}) <= 3  # one constant per kind
     refl = np.array([o.reflectivity for o in new.statics])
     assert len(np.unique(refl)) == len(refl) and refl.min() >= 0.1 and refl.max() <= 0.9
+
+
+def test_fast_crossers_are_added_to_the_same_world():
+    from dataclasses import replace
+    from ctrl_plugin.data.synthetic import config_hash
+    cfg = PRESETS['tiny'].world
+    plain, crossing = World(5, cfg), World(5, replace(cfg, num_fast_crossers=4))
+    n = len(plain.agents)
+    assert len(crossing.agents) == n + 4
+    for a, b in zip(plain.agents, crossing.agents[:n]):  # everything else unchanged
+        assert a.track_id == b.track_id and np.array_equal(a.x, b.x)
+    for agent in crossing.agents[n:]:
+        assert agent.label == 2 and agent.active.any()
+        on = np.flatnonzero(agent.active)
+        step = np.hypot(np.diff(agent.x[on]), np.diff(agent.y[on]))
+        assert np.all((step > 0.8 - 1e-6) & (step < 1.3 + 1e-6))  # metres per 0.1 s frame
+        motion = np.arctan2(np.diff(agent.y[on]), np.diff(agent.x[on]))  # heading = motion
+        assert np.allclose(np.cos(motion - agent.yaw[on][:-1]), 1.0, atol=1e-6)
+    # the caches of worlds without crossers stay valid
+    assert config_hash(PRESETS['bench']) == config_hash(replace(
+        PRESETS['bench'], world=replace(PRESETS['bench'].world, num_fast_crossers=0)))
+    assert config_hash(PRESETS['bench_crossing']) != config_hash(PRESETS['bench'])

@@ -21,7 +21,9 @@
 # PROPOSALS chooses the refiner's proposals (the tracks its databases are built from):
 # smoothed_rescored (default: the best points-free baseline, smoothing of the rescored
 # tracks; the train split's tracks are rescored by 2-fold cross-fitting), smoothed, or
-# tracks (the raw tracker output, as the paper).
+# tracks (the raw tracker output, as the paper). TRACKER=paper tracks with the paper's
+# settings (PAPER_SETTINGS; work dir suffix _paper_tracker) instead of the issue-15 defaults.
+# The refiner checkpoint is reused only when it was trained on the same train proposals.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install.sh
@@ -32,10 +34,14 @@ SYNTH=${SYNTH:-data/synthetic}
 BENCH=${BENCH:-bench}
 DETECTOR=${DETECTOR:-waymo_offline_v2}
 PROPOSALS=${PROPOSALS:-smoothed_rescored}
+TRACKER=${TRACKER:-default}
+case "$TRACKER" in default|paper) ;;
+  *) echo "TRACKER must be default (the issue-15 settings) or paper"; exit 2;; esac
 case "$PROPOSALS" in tracks|smoothed|smoothed_rescored) ;;
   *) echo "PROPOSALS must be tracks, smoothed or smoothed_rescored"; exit 2;; esac
 WORK=${WORK:-work_dirs/main/${DETECTOR}_$PROPOSALS}
 [ "$BENCH" = bench ] || WORK=${WORK}_$BENCH
+[ "$TRACKER" = default ] || WORK=${WORK}_${TRACKER}_tracker
 PY=.venv/bin/python
 if [ -f "$PANDASET/poses.npz" ]; then
   echo "[main] 1/6 converting $PANDASET -> $OUT"
@@ -55,7 +61,7 @@ for SPLIT in train val test; do
   $PY tools/simulate_detections.py "$SYNTH/$BENCH/$SPLIT" --out "$WORK/dets/$SPLIT" \
     --preset "$DETECTOR"
   $PY tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/$BENCH/$SPLIT" \
-    --out "$WORK/tracks/$SPLIT" --workers 2 --overwrite
+    --out "$WORK/tracks/$SPLIT" --workers 2 --overwrite --settings "$TRACKER"
   $PY tools/smooth_tracks.py "$WORK/tracks/$SPLIT" --out "$WORK/smoothed/$SPLIT"
   if [ "$SPLIT" = train ]; then
     $PY tools/rescore_tracks.py crossfit "$WORK/tracks/train" \
@@ -89,13 +95,17 @@ paths() {  # --cfg-options of the refiner for evaluation split $1
     test_dataloader.dataset.ann_file="$WORK/trackdata/$1/manifest.json" \
     val_evaluator.seq_root="$SYNTH/$BENCH/val" test_evaluator.seq_root="$SYNTH/$BENCH/$1"
 }
-if [ -f "$CKPT" ] && [ "${REFINER_RETRAIN:-0}" != 1 ]; then
-  echo "[main] 4/6 refiner: reusing $CKPT (REFINER_RETRAIN=1 to train again)"
+# the checkpoint is reused only if it was trained on the same proposals (their files' bytes)
+TRAIN_KEY=$(cat "$WORK/$PROPOSALS/train"/*.npz | sha256sum | cut -c1-16)
+if [ -f "$CKPT" ] && [ "${REFINER_RETRAIN:-0}" != 1 ] \
+    && [ "$(cat "$REFINER/trained_on" 2>/dev/null)" = "$TRAIN_KEY" ]; then
+  echo "[main] 4/6 refiner: reusing $CKPT (trained on these proposals; REFINER_RETRAIN=1 to train again)"
 else
   echo "[main] 4/6 training the refiner ($CONFIG, $EPOCHS epochs) -> $REFINER"
   # shellcheck disable=SC2046
   OMP_NUM_THREADS=2 $PY tools/train.py "$CONFIG" --work-dir "$REFINER" \
     --cfg-options $(paths val) train_cfg.val_interval=$((EPOCHS + 1))
+  echo "$TRAIN_KEY" > "$REFINER/trained_on"
 fi
 for SPLIT in val test; do
   echo "[main] 5/6 $SPLIT split: refine, score every stage, table -> $WORK/*/$SPLIT"

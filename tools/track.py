@@ -31,14 +31,19 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--no-fill', action='store_true', help='do not fill gaps')
     parser.add_argument('--no-extend', action='store_true', help='no forward extension')
     parser.add_argument('--no-backtrace', action='store_true', help='no backward pass')
+    parser.add_argument('--settings', choices=['default', 'paper'], default='default',
+                        help="'paper': the paper's tracker (PAPER_SETTINGS); default: the "
+                        'issue-15 settings (OFFLINE_SETTINGS)')
     parser.add_argument('--launcher', choices=['none', 'pytorch', 'slurm'], default='none')
     return parser.parse_args(argv)
 
 
 def tracker_cfg(args) -> dict:
     """Tracker config dict from the flags."""
+    from ctrl_plugin.tracking import PAPER_SETTINGS
+    base = dict(PAPER_SETTINGS) if args.settings == 'paper' else {}
     return dict(type='BidirectionalImmortalTracker', fill_gaps=not args.no_fill,
-                extend_forward=not args.no_extend, backtrace=not args.no_backtrace)
+                extend_forward=not args.no_extend, backtrace=not args.no_backtrace, **base)
 
 
 def track_one(job) -> str:

@@ -5,33 +5,35 @@ Per sequence, frame by frame (world frame, boxes ``(x, y, z_bottom, l, w, h, yaw
 1. **Forward immortal tracking**: every track's Kalman state is predicted to the frame (real
    time gap); per class, predicted boxes and detections (``score ≥ score_threshold``, optional
    BEV NMS) are matched by the Hungarian algorithm on 3D IoU (or GIoU), pairs below
-   ``match_threshold`` rejected. Matched tracks are updated; unmatched detections start tracks
-   (birth after one hit); unmatched tracks are **never deleted** — they keep being predicted.
-   A second round (``distance_round``, ours) matches the tracks and detections left over by
-   centre distance in BEV (Hungarian, class-specific gates): a track seen once has no
-   velocity yet, so an object moving more than its own size per frame relative to the sensor
-   would never overlap its prediction; its gate grows with ``max_speed · Δt``. Tracks lost for
-   longer than ``distance_max_lost_s`` take part only in the IoU round. With ``init_velocity``
-   a track's velocity is set from its first two observations.
-2. **Gap filling**: when a track is matched again after missing frames, the missing frames get
-   boxes (source ``FILLED``, score ``last_score · fill_score_decay^k``, k = frames since the
-   last observation); the id is kept. ``fill_mode='interpolate'`` (offline) puts them on the
-   line between the observations before and after the gap (centre and size linear in time,
-   heading along the shorter arc); ``'predict'`` (default, the paper's) is the motion model's
-   prediction from the last observation. Gaps longer than ``max_fill_gap`` frames are left
-   empty (None: any length, the paper).
+   ``match_threshold`` rejected; with ``recent_first`` tracks seen in the previous frame are
+   matched first and tracks lost longer take only what those leave (a matching cascade).
+   A second round (``distance_round``) matches the tracks and detections left over by centre
+   distance in BEV (Hungarian, class-specific gates): a track seen once has no velocity yet,
+   so an object moving more than its own size per frame would never overlap its prediction;
+   its gate grows with ``max_speed · Δt``. Tracks lost for longer than ``distance_max_lost_s``
+   take part only in the IoU round. With ``init_velocity`` a track's velocity is set from its
+   first two observations. Matched tracks are updated; unmatched detections start tracks
+   (birth after one hit) unless ``birth_iou`` marks them as a duplicate of a detection that a
+   track took in this frame; unmatched tracks are **never deleted** — they keep being
+   predicted.
+2. **Gap filling**: the frames a track missed between two observations get boxes (source
+   ``FILLED``, score ``last_score · fill_score_decay^k``, k = frames since the last
+   observation); the id is kept. ``fill_mode='interpolate'`` (offline) puts them on the line
+   between the observations before and after the gap (centre and size linear in time, heading
+   along the shorter arc); ``'predict'`` (the paper's) is the motion model's prediction from
+   the last observation. Gaps longer than ``max_fill_gap`` frames are left empty (None: any).
 3. **Forward extension** (``finalize``): after its last observation a track whose span (first
    to last observation) exceeds ``long_track_frames`` is extended to the sequence end, others by
    ``extend_frames`` (``EXTENDED_FORWARD``, score ``last_score · extend_score_decay^k``).
-   Only tracks with at least ``min_extend_observations`` observations are extended (ours; 1 =
-   the paper, which also extends tracks born from one false positive).
+   Only tracks with at least ``min_extend_observations`` observations are extended.
 4. **Backtracing**: a second Kalman filter runs backward in time over the track's observations,
    from the last to the first, to estimate the state at the first observation; the track is
    then extended into the past with the same long/short policy (``EXTENDED_BACKWARD``).
 
-Defaults are the paper's behaviour (the numbers of the README's pipeline tables were made with
-them); :data:`OFFLINE_SETTINGS` switches on the issue-15 additions (chosen on the bench val
-split).
+The defaults are the issue-15 settings (:data:`OFFLINE_SETTINGS`, chosen on the bench val
+split; README "Tracker"); :data:`PAPER_SETTINGS` restores the paper's / official
+ImmortalTracker behaviour (IoU round only, predicted gaps, every birth, extension scores
+``0.9^k``).
 
 Predicted boxes after the last observation that were never confirmed are discarded (the
 forward extension replaces them). Extensions never leave ``[0, num_frames)``. Tracks with
@@ -58,13 +60,8 @@ from .association import (
     suppress_births,
 )
 from .motion_model import BatchedCVFilter, MotionModelConfig
-from .track_filling import extend_states, interpolate_gaps
-
-#: the issue-15 additions, chosen on the bench val split (README, "Tracker"): distance round,
-#: velocity from two observations, interpolated gaps, duplicate rule of birth, recent tracks
-#: first, and extensions whose score halves every frame
-OFFLINE_SETTINGS = dict(distance_round=True, init_velocity=True, fill_mode='interpolate',
-                        birth_iou=(0.4, 0.0, None), recent_first=True, extend_score_decay=0.5)
+from .settings import OFFLINE_SETTINGS, PAPER_SETTINGS, check_tracker_args  # noqa: F401
+from .track_filling import backtrace_states, extend_states, interpolate_gaps
 
 
 class FrameUpdate(NamedTuple):
@@ -127,26 +124,19 @@ class BidirectionalImmortalTracker:
                  nms_iou: Optional[float] = None, fill_gaps: bool = True,
                  extend_forward: bool = True, backtrace: bool = True,
                  long_track_frames: int = 100, extend_frames: int = 20,
-                 fill_score_decay: float = 0.9, extend_score_decay: float = 0.9,
-                 motion: Optional[dict] = None, distance_round: bool = False,
+                 fill_score_decay: float = 0.9, extend_score_decay: float = 0.5,
+                 motion: Optional[dict] = None, distance_round: bool = True,
                  distance_gates: Seq[float] = (1.5, 0.8, 1.0),
                  max_speeds: Seq[float] = (20.0, 3.0, 12.0), gate_growth: float = 2.0,
-                 distance_max_lost_s: float = 1.0, fill_mode: str = 'predict',
+                 distance_max_lost_s: float = 1.0, fill_mode: str = 'interpolate',
                  max_fill_gap: Optional[int] = None, min_extend_observations: int = 1,
-                 min_hits: int = 1, init_velocity: bool = False,
-                 birth_iou=None, recent_first: bool = False) -> None:
-        if match_metric not in ('iou', 'giou'):
-            raise ValueError(f"match_metric must be 'iou' or 'giou', got {match_metric!r}")
-        if fill_mode not in ('interpolate', 'predict'):
-            raise ValueError(f"fill_mode must be 'interpolate' or 'predict', got {fill_mode!r}")
-        for name, vals in (('distance_gates', distance_gates), ('max_speeds', max_speeds)):
-            if len(vals) != num_classes or min(vals) < 0:
-                raise ValueError(f'{name}: expected {num_classes} values >= 0 (one per class), '
-                                 f'got {list(vals)}')
-        if max_fill_gap is not None and max_fill_gap < 0:
-            raise ValueError(f'max_fill_gap must be >= 0 or None, got {max_fill_gap}')
-        if min_hits < 1 or min_extend_observations < 1:
-            raise ValueError('min_hits and min_extend_observations must be >= 1')
+                 min_hits: int = 1, init_velocity: bool = True,
+                 birth_iou=(0.4, 0.0, None), recent_first: bool = True) -> None:
+        check_tracker_args(num_classes=num_classes, match_metric=match_metric,
+                           fill_mode=fill_mode, distance_gates=distance_gates,
+                           max_speeds=max_speeds, max_fill_gap=max_fill_gap, min_hits=min_hits,
+                           min_extend_observations=min_extend_observations,
+                           birth_iou=birth_iou)
         self.distance_round = distance_round
         self.distance_gates = np.asarray(distance_gates, np.float64)
         self.max_speeds = np.asarray(max_speeds, np.float64)
@@ -157,9 +147,6 @@ class BidirectionalImmortalTracker:
         self.min_extend_observations = int(min_extend_observations)
         self.min_hits = int(min_hits)
         self.init_velocity = bool(init_velocity)
-        if birth_iou is not None and not np.isscalar(birth_iou) and len(birth_iou) != num_classes:
-            raise ValueError(f'birth_iou: expected a float or {num_classes} values (one per '
-                             f'class, None: no suppression), got {birth_iou!r}')
         self.birth_iou = birth_iou
         self.recent_first = bool(recent_first)
         self.num_classes = num_classes
@@ -306,7 +293,7 @@ class BidirectionalImmortalTracker:
             parts.append(self._extension(self.last_state, last, count, +1, stamps,
                                          self.last_score, TrackSource.EXTENDED_FORWARD))
         if self.backtrace and num_tracks:
-            first_state = self._backtrace(rows, frames, boxes, starts, ends, stamps)
+            first_state = backtrace_states(frames, boxes, starts, ends, stamps, self.motion)
             count = np.where(long, first, np.minimum(self.extend_frames, first)) * extendable
             parts.append(self._extension(first_state, first, count, -1, stamps,
                                          self.first_score, TrackSource.EXTENDED_BACKWARD))
@@ -323,7 +310,11 @@ class BidirectionalImmortalTracker:
             extend_forward=self.extend_forward, backtrace=self.backtrace,
             long_track_frames=self.long_track_frames, extend_frames=self.extend_frames,
             fill_mode=self.fill_mode, max_fill_gap=self.max_fill_gap,
-            distance_round=self.distance_round,
+            distance_round=self.distance_round, recent_first=self.recent_first,
+            init_velocity=self.init_velocity,
+            birth_iou=None if self.birth_iou is None else (
+                float(self.birth_iou) if np.isscalar(self.birth_iou) else list(self.birth_iou)),
+            extend_score_decay=self.extend_score_decay,
             min_extend_observations=self.min_extend_observations, min_hits=self.min_hits))
 
     # ------------------------------------------------------------------ internals
@@ -420,19 +411,6 @@ class BidirectionalImmortalTracker:
         """Predicted boxes :func:`extend_states` (decay: ``extend_score_decay`` by default)."""
         return extend_states(states, anchor, count, direction, stamps, base_score, source,
                              self.extend_score_decay if decay is None else decay)
-
-    def _backtrace(self, rows, frames, boxes, starts, ends, stamps) -> np.ndarray:
-        """State at each track's first observation from a backward Kalman pass over its
-        observations (batched: step j handles every track's j-th-from-last observation)."""
-        lengths = ends - starts
-        kf = BatchedCVFilter(self.motion)
-        kf.add(boxes[ends - 1])
-        for j in range(1, int(lengths.max())):
-            live = np.flatnonzero(lengths > j)
-            cur, prev = ends[live] - 1 - j, ends[live] - j
-            kf.predict(stamps[frames[cur]] - stamps[frames[prev]], live)
-            kf.update(live, boxes[cur])
-        return kf.x.copy()
 
 
 def track_sequence(detections, timestamps: Seq[float], poses: Seq[np.ndarray],

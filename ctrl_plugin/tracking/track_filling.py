@@ -9,7 +9,7 @@ from typing import Optional
 import numpy as np
 
 from ..structures import TrackSource
-from .motion_model import state_to_box
+from .motion_model import BatchedCVFilter, MotionModelConfig, state_to_box
 
 
 def interpolate_gaps(rows: np.ndarray, frames: np.ndarray, boxes: np.ndarray,
@@ -61,3 +61,21 @@ def extend_states(states: np.ndarray, anchor: np.ndarray, count: np.ndarray, dir
     st[:, :3] += dts[:, None] * st[:, 7:10]
     return (rows, frames, state_to_box(st), base_score[rows] * decay ** step,
             np.full(total, source, np.int8))
+
+
+def backtrace_states(frames: np.ndarray, boxes: np.ndarray, starts: np.ndarray,
+                     ends: np.ndarray, stamps: np.ndarray, motion: MotionModelConfig
+                     ) -> np.ndarray:
+    """``(T, 10)`` Kalman state of every track at its first observation, from a backward pass
+    over its observations (last to first). Observations are sorted by track then frame;
+    track ``k`` owns ``starts[k]:ends[k]`` (at least one each). Batched: step j handles every
+    track's j-th-from-last observation."""
+    lengths = ends - starts
+    kf = BatchedCVFilter(motion)
+    kf.add(boxes[ends - 1])
+    for j in range(1, int(lengths.max())):
+        live = np.flatnonzero(lengths > j)
+        cur, prev = ends[live] - 1 - j, ends[live] - j
+        kf.predict(stamps[frames[cur]] - stamps[frames[prev]], live)
+        kf.update(live, boxes[cur])
+    return kf.x.copy()

@@ -1,20 +1,24 @@
-"""Tracker speed (always) and quality on the synthetic bench val split (``--quality``).
+"""Tracker speed (always) and quality against the paper's settings (``--quality``).
 
     python benchmarks/bench_tracker.py                 # speed table, target below
-    python benchmarks/bench_tracker.py --quality       # + MOTA / IDS / T-FN table
+    python benchmarks/bench_tracker.py --quality       # + MOTA / IDS / APH / T-FN tables
 
 **Speed**: a 200-frame sequence of objects moving at constant velocity in 3 classes, detected
 with 90 % probability with box noise, plus false positives, ``D`` detections per frame (50, 100,
-200, 400). Target: ``D = 200`` tracked in < 1 s on one core (the paper: 4 s per sequence on a
-GPU for its tracker).
+200, 400), default settings and the paper's. Target: ``D = 200`` tracked in < 1 s (≥ 200
+frames/s) on one core, both settings.
 
-**Quality** (needs ``data/synthetic/bench/val`` and its simulated detections, made by
-``tools/synth.py`` and ``tools/simulate_detections.py``; paths below): MOTA / IDS at LEVEL_2
-and L2 3D APH for forward-only, forward + fill, forward + fill + forward extension and
-bidirectional tracking (default settings = the paper's, and ``OFFLINE_SETTINGS``: the
-issue-15 distance round, velocity initialisation, interpolated gaps, extension of tracks seen
-at least twice), and T-FN of the detections vs the tracker outputs (paper: vehicle
-T-FN 2.05 % → 0.48 %). Prints tables; exits 1 when the speed target is missed.
+**Quality** — suites ``name=GT_DIR,DET_DIR[,nopose]`` (``--suite``, repeatable; the defaults
+below need the main job's detections, ``tools/synth.py --preset bench_crossing`` +
+``tools/simulate_detections.py`` for the crossing world, and the converted PandaSet sequence
+with simulated detections; paths in ``DEFAULT_SUITES``). ``nopose`` replaces every pose by the
+identity: tracking in the sensor frame, where every object moves with the ego's speed relative
+to the tracker — the setting of the issue-15 measurement on real detections without poses.
+Each suite prints MOTA / IDS at LEVEL_2 (best cutoff, official mismatch rule), L2 3D APH and
+T-FN of the detections, the paper's tracker (``PAPER_SETTINGS``) and the default tracker
+(``OFFLINE_SETTINGS``); the first suite also the paper's forward-only / fill / extension
+ablation. Targets per suite (issue 15): IDS summed over the classes ≤ half the paper's, MOTA
+of every class not lower, T-FN of every class no higher. Exits 1 when a target is missed.
 """
 import argparse
 import math
@@ -26,8 +30,7 @@ import numpy as np
 import torch
 
 from ctrl_plugin.structures import FrameDetections
-from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
-from ctrl_plugin.tracking.bidirectional_immortal_tracker import OFFLINE_SETTINGS
+from ctrl_plugin.tracking import PAPER_SETTINGS, BidirectionalImmortalTracker, track_sequence
 
 TARGET_S = 1.0
 FRAMES = 200
@@ -59,78 +62,127 @@ def synthetic_detections(per_frame: int, seed: int = 0):
 
 
 def speed_table() -> bool:
-    """Print the speed table; return True when the target holds."""
-    print(f'{"detections/frame":>17}{"seconds":>9}{"frames/s":>10}{"tracks":>8}')
+    """Print the speed table (default and paper settings); True when the target holds."""
+    print(f'{"detections/frame":>17}{"settings":>10}{"seconds":>9}{"frames/s":>10}'
+          f'{"tracks":>8}')
     ok = True
     for per_frame in (50, 100, 200, 400):
         frames = synthetic_detections(per_frame)
         stamps = np.arange(FRAMES) * 0.1
         poses = np.repeat(np.eye(4)[None], FRAMES, axis=0)
-        start = time.perf_counter()
-        ts = track_sequence(frames, stamps, poses)
-        sec = time.perf_counter() - start
-        print(f'{per_frame:>17d}{sec:>9.2f}{FRAMES / sec:>10.0f}{len(ts):>8d}')
-        if per_frame == 200:
-            ok = sec < TARGET_S
-    print(f'target: 200 detections/frame in < {TARGET_S:.0f} s -> {"yes" if ok else "NO"}')
+        for label, kw in (('default', {}), ('paper', PAPER_SETTINGS)):
+            start = time.perf_counter()
+            ts = track_sequence(frames, stamps, poses, BidirectionalImmortalTracker(**kw))
+            sec = time.perf_counter() - start
+            print(f'{per_frame:>17d}{label:>10}{sec:>9.2f}{FRAMES / sec:>10.0f}{len(ts):>8d}')
+            if per_frame == 200:
+                ok &= sec < TARGET_S
+    print(f'target: 200 detections/frame in < {TARGET_S:.0f} s, both settings -> '
+          f'{"yes" if ok else "NO"}')
     return ok
 
 
-VARIANTS = {
-    'forward only': dict(fill_gaps=False, extend_forward=False, backtrace=False),
-    'forward + fill': dict(fill_gaps=True, extend_forward=False, backtrace=False),
-    'forward + fill + ext': dict(fill_gaps=True, extend_forward=True, backtrace=False),
-    'bidirectional': dict(fill_gaps=True, extend_forward=True, backtrace=True),
-    'bidir, offline': dict(OFFLINE_SETTINGS),
+PAPER_VARIANTS = {
+    'forward only': dict(PAPER_SETTINGS, fill_gaps=False, extend_forward=False,
+                         backtrace=False),
+    'forward + fill': dict(PAPER_SETTINGS, extend_forward=False, backtrace=False),
+    'forward + fill + ext': dict(PAPER_SETTINGS, backtrace=False),
 }
+PAPER, OURS = 'bidirectional, paper', 'bidirectional, default'
+MAIN_DETS = 'work_dirs/main/waymo_offline_v2_smoothed_rescored/dets'
+DEFAULT_SUITES = [
+    f'bench val=data/synthetic/bench/val,{MAIN_DETS}/val',
+    'bench_crossing val=data/synthetic/bench_crossing/val,work_dirs/crossing/dets/val',
+    f'bench val, no poses=data/synthetic/bench/val,{MAIN_DETS}/val,nopose',
+    'pandaset_002=data/sequences,work_dirs/pandaset/dets',
+]
+CLASSES = ('Car', 'Pedestrian', 'Cyclist')
 
 
-def quality_table(gt_root: str, det_root: str) -> None:
-    """MOTA / IDS / APH / T-FN of the tracker variants on the bench val split."""
+def parse_suite(text: str) -> tuple:
+    """``name=GT,DETS[,nopose]`` → ``(name, gt, dets, nopose)``."""
+    name, _, rest = text.partition('=')
+    parts = rest.split(',')
+    if not name or len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] != 'nopose'):
+        raise SystemExit(f'--suite {text!r}: expected name=GT_DIR,DET_DIR[,nopose]')
+    return name, parts[0], parts[1], len(parts) == 3
+
+
+def load_suite(gt_root: str, det_root: str, nopose: bool) -> tuple:
+    """Sequences (poses replaced by the identity with ``nopose``) and their detections."""
+    from dataclasses import replace
+
     from ctrl_plugin.data import read_sequences
+    from ctrl_plugin.structures import Sequence, SequenceDetections
+    seqs = read_sequences(gt_root)
+    dets = [SequenceDetections.load(os.path.join(det_root, f'{s.name}.npz')) for s in seqs]
+    if nopose:
+        seqs = [Sequence(s.name, [replace(f, ego2world=np.eye(4)) for f in s.frames], s.root,
+                         s.metainfo) for s in seqs]
+    return seqs, dets
+
+
+def quality_table(name: str, seqs, dets, ablation: bool) -> list:
+    """Print one suite's table; return the target lines ``(text, ok)``."""
     from ctrl_plugin.evaluation.functional import (
         detections_eval_set,
         evaluate_all,
         gt_eval_set,
         trackset_eval_set,
     )
-    from ctrl_plugin.structures import SequenceDetections
-    seqs = read_sequences(gt_root)
-    dets = [SequenceDetections.load(os.path.join(det_root, f'{s.name}.npz')) for s in seqs]
     gt = gt_eval_set(seqs)
-    classes = ('Car', 'Pedestrian', 'Cyclist')
-    head = f'{"":<22}' + ''.join(f'{c[:3] + " " + m:>11}' for c in classes
-                                 for m in ('MOTA', 'IDS', 'APH', 'T-FN%'))
-    print(head)
+    print(f'\n{name} ({len(seqs)} sequences, {sum(len(s) for s in seqs)} frames; L2, %)')
+    print(f'{"":<24}' + ''.join(f'{c[:3] + " " + m:>11}' for c in CLASSES
+                                for m in ('MOTA', 'IDS', 'APH', 'T-FN%')) + f'{"boxes":>9}')
     rep = evaluate_all(gt, detections_eval_set(seqs, dets), with_mot=False)
-    row = f'{"detections":<22}'
-    for c in classes:
+    row = f'{"detections":<24}'
+    for c in CLASSES:
         row += f'{"-":>11}{"-":>11}{100 * rep.det_3d.aph[(c, 2)]:>11.2f}' \
                f'{rep.inspection[c].t_fn_pct:>11.2f}'
-    print(row)
-    for name, kw in VARIANTS.items():
+    print(row + f'{sum(len(f.scores) for d in dets for f in d.frames):>9d}')
+    variants = dict(PAPER_VARIANTS) if ablation else {}
+    variants.update({PAPER: PAPER_SETTINGS, OURS: {}})
+    got = {}
+    for label, kw in variants.items():
         tracker = BidirectionalImmortalTracker(**kw)
         tss = [track_sequence(d, s.timestamps, s.poses, tracker) for s, d in zip(seqs, dets)]
         rep = evaluate_all(gt, trackset_eval_set(seqs, tss), with_mot=True)
-        row = f'{name:<22}'
-        for c in classes:
+        got[label] = {c: (rep.mot[c].mota, rep.mot[c].mismatches, rep.inspection[c].t_fn)
+                      for c in CLASSES}
+        row = f'{label:<24}'
+        for c in CLASSES:
             m = rep.mot[c]
             row += f'{100 * m.mota:>11.2f}{m.mismatches:>11d}' \
                    f'{100 * rep.det_3d.aph[(c, 2)]:>11.2f}{rep.inspection[c].t_fn_pct:>11.2f}'
-        print(row)
-
+        print(row + f'{sum(len(t) for ts in tss for t in ts):>9d}')
+    paper, ours = got[PAPER], got[OURS]
+    ids_p, ids_o = (sum(g[c][1] for c in CLASSES) for g in (paper, ours))
+    lines = [(f'{name}: IDS {ids_o} <= {ids_p} / 2', ids_o <= ids_p / 2)]
+    for c in CLASSES:
+        lines.append((f'{name}: {c} MOTA {100 * ours[c][0]:.2f} >= {100 * paper[c][0]:.2f}',
+                      ours[c][0] >= paper[c][0]))
+        lines.append((f'{name}: {c} T-FN {ours[c][2]} <= {paper[c][2]} GT boxes',
+                      ours[c][2] <= paper[c][2]))
+    return lines
 
 def main(argv=None) -> int:
     """Run the benchmark."""
     parser = argparse.ArgumentParser()
     parser.add_argument('--quality', action='store_true')
-    parser.add_argument('--gt', default='data/synthetic/bench/val')
-    parser.add_argument('--dets', default='work_dirs/main/waymo_offline_v2_tracks/dets/val')
+    parser.add_argument('--suite', action='append', help='name=GT_DIR,DET_DIR[,nopose] '
+                        '(repeatable; default: DEFAULT_SUITES)')
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     ok = speed_table()
     if args.quality:
-        quality_table(args.gt, args.dets)
+        lines = []
+        for k, text in enumerate(args.suite or DEFAULT_SUITES):
+            name, gt, dets, nopose = parse_suite(text)
+            lines += quality_table(name, *load_suite(gt, dets, nopose), ablation=k == 0)
+        print('\ntargets (default vs paper settings):')
+        for text, good in lines:
+            print(f'  {text} -> {"yes" if good else "NO"}')
+        ok &= all(good for _, good in lines)
     return 0 if ok else 1
 
 

@@ -127,7 +127,7 @@ class BidirectionalImmortalTracker:
                  fill_score_decay: float = 0.9, extend_score_decay: float = 0.5,
                  motion: Optional[dict] = None, distance_round: bool = True,
                  distance_gates: Seq[float] = (1.5, 0.8, 1.0),
-                 max_speeds: Seq[float] = (20.0, 3.0, 12.0), gate_growth: float = 2.0,
+                 max_speeds: Seq[float] = (10.0, 3.0, 12.0), gate_growth: float = 2.0,
                  distance_max_lost_s: float = 1.0, fill_mode: str = 'interpolate',
                  max_fill_gap: Optional[int] = None, min_extend_observations: int = 1,
                  min_hits: int = 1, init_velocity: bool = True,

@@ -72,6 +72,17 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db):
         MODELS.build(dict(cfg.tta_model, module=cfg.model))
         for step in cfg.get('postprocess', []):
             TASK_UTILS.build(step)
+    if 'detector' in cfg and 'tracker' in cfg:  # an auto-labelling config: every stage builds
+        from mmdet3d.registry import TASK_UTILS
+
+        from ctrl_plugin.apis.autolabel_stages import check_detector_cfg
+        check_detector_cfg(cfg.detector)
+        TASK_UTILS.build(cfg.tracker)
+        for step in cfg.postprocess:
+            TASK_UTILS.build(step)
+        if cfg.refiner.get('config'):
+            assert (CONFIG_DIR.parent / cfg.refiner.config).is_file()
+        built += 1
     for key in ('val_evaluator', 'test_evaluator'):
         if key in cfg:
             ev = cfg[key].copy()

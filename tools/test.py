@@ -11,7 +11,7 @@ import sys
 
 from mmengine.runner import Runner
 
-from ctrl_plugin.apis import load_config, parse_runner_args
+from ctrl_plugin.apis import enable_tta, load_config, parse_runner_args
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -27,21 +27,6 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help='test-time augmentation: cfg.tta_model wraps cfg.model, '
                         'cfg.tta_pipeline replaces the test pipeline')
     return parse_runner_args(parser, argv)
-
-
-def enable_tta(cfg) -> None:
-    """Switch ``cfg`` to test-time augmentation, as mmdet3d's ``tools/test.py --tta``:
-    ``cfg.tta_model`` wraps ``cfg.model``, ``cfg.tta_pipeline`` is the test pipeline and
-    ``cfg.tta_collate_fn`` (when set) the test collate function."""
-    missing = [k for k in ('tta_model', 'tta_pipeline') if k not in cfg]
-    if missing:
-        raise SystemExit(f'--tta: the config has no {" or ".join(missing)} (see '
-                         'configs/_base_/track_refiner.py)')
-    cfg.test_dataloader.dataset.pipeline = cfg.tta_pipeline
-    if cfg.get('tta_collate_fn') is not None:
-        cfg.test_dataloader.collate_fn = cfg.tta_collate_fn
-    cfg.tta_model.module = cfg.model
-    cfg.model = cfg.tta_model
 
 
 def main(argv=None) -> dict:

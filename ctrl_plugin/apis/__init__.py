@@ -1,4 +1,6 @@
-"""Library entry points used by the tools."""
-from .config import load_config, parse_runner_args
+"""Library entry points used by the tools: config loading and auto-labelling."""
+from .autolabeler import AutoLabeler, AutoLabelResult, StageSummary
+from .config import enable_tta, load_config, parse_runner_args
 
-__all__ = ['load_config', 'parse_runner_args']
+__all__ = ['AutoLabeler', 'AutoLabelResult', 'StageSummary', 'enable_tta', 'load_config',
+           'parse_runner_args']

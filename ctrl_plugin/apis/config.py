@@ -65,3 +65,18 @@ def parse_runner_args(parser: argparse.ArgumentParser,
     if 'LOCAL_RANK' not in os.environ:
         os.environ['LOCAL_RANK'] = str(args.local_rank)
     return args
+
+
+def enable_tta(cfg: Config) -> None:
+    """Switch ``cfg`` to test-time augmentation, as mmdet3d's ``tools/test.py --tta``:
+    ``cfg.tta_model`` wraps ``cfg.model``, ``cfg.tta_pipeline`` is the test pipeline and
+    ``cfg.tta_collate_fn`` (when set) the test collate function."""
+    missing = [k for k in ('tta_model', 'tta_pipeline') if k not in cfg]
+    if missing:
+        raise SystemExit(f'--tta: the config has no {" or ".join(missing)} (see '
+                         'configs/_base_/track_refiner.py)')
+    cfg.test_dataloader.dataset.pipeline = cfg.tta_pipeline
+    if cfg.get('tta_collate_fn') is not None:
+        cfg.test_dataloader.collate_fn = cfg.tta_collate_fn
+    cfg.tta_model.module = cfg.model
+    cfg.model = cfg.tta_model

@@ -5,6 +5,7 @@ the right, y up. Boxes are LiDAR ``(N, 7)``; the heading is drawn as a line from
 the front face.
 """
 import os
+import zlib
 from typing import Optional
 from typing import Sequence as Seq
 
@@ -13,14 +14,18 @@ import numpy as np
 from ..geometry import bev_corners
 
 CLASS_COLOURS = ('tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple')
+#: track-id colours (a stable hash of the id picks one)
+TRACK_COLOURS = ('crimson', 'darkorange', 'gold', 'limegreen', 'teal', 'deepskyblue', 'navy',
+                 'darkviolet', 'magenta', 'saddlebrown', 'black', 'olive')
 
 
 def plot_bev(path: str, points: np.ndarray, boxes: Optional[np.ndarray] = None,
              labels: Optional[np.ndarray] = None, class_names: Seq[str] = (),
              extent: float = 60.0, title: str = '', pred_boxes: Optional[np.ndarray] = None,
-             max_points: int = 60000, seed: int = 0) -> str:
+             max_points: int = 60000, seed: int = 0, pred_ids: Optional[Seq] = None) -> str:
     """Save a BEV PNG of ``points (N, ≥3)`` with GT ``boxes`` (solid) and ``pred_boxes``
-    (dashed black), within ``±extent`` metres of the origin; returns ``path``.
+    (dashed; black, or one colour per track id with ``pred_ids`` ``(M,)``), within ``±extent``
+    metres of the origin; returns ``path``.
 
     Points are subsampled to ``max_points`` (seeded) and coloured by height.
     """
@@ -43,7 +48,11 @@ def plot_bev(path: str, points: np.ndarray, boxes: Optional[np.ndarray] = None,
         box_set = np.asarray(box_set, dtype=np.float64)
         corners = bev_corners(box_set)
         for i, c in enumerate(corners):
-            if dashed:
+            if dashed and pred_ids is not None:
+                colour = TRACK_COLOURS[zlib.crc32(str(pred_ids[i]).encode()) % len(
+                    TRACK_COLOURS)]
+                style, name = '--', 'prediction (colour: track id)'
+            elif dashed:
                 colour, style, name = 'black', '--', 'prediction'
             else:
                 lab = int(labels[i]) if labels is not None else 0

@@ -32,16 +32,22 @@ class TrackRefineMetric(BaseMetric):
         with_mot: also compute MOT metrics.
         out_dir: when set, the refined TrackSets are written there (``<sequence>.npz``).
         prefix: metric name prefix (default ``'refine'``).
+        sequences: names of the sequences of ``seq_root`` to write and score (default: all).
+        write_only: only write the TrackSets, score nothing (e.g. unlabelled sequences;
+            returns no metrics).
     """
 
     default_prefix = 'refine'
 
     def __init__(self, *, seq_root: str, classes: Seq[str] = CLASSES, with_mot: bool = True,
                  out_dir: Optional[str] = None, collect_device: str = 'cpu',
-                 prefix: Optional[str] = None) -> None:
+                 prefix: Optional[str] = None, sequences: Optional[Seq[str]] = None,
+                 write_only: bool = False) -> None:
         super().__init__(collect_device=collect_device, prefix=prefix)
         self.seq_root, self.classes = seq_root, tuple(classes)
         self.with_mot, self.out_dir = with_mot, out_dir
+        self.sequences = None if sequences is None else sorted(str(n) for n in sequences)
+        self.write_only = bool(write_only)
 
     def process(self, data_batch, data_samples: Seq) -> None:
         """Keep each refined track: the refiner's per-track ``Det3DDataSample`` (or its
@@ -75,13 +81,22 @@ class TrackRefineMetric(BaseMetric):
             by_seq[seq].append(Track(tid, labels[(seq, tid)], [r[0] for r in rows],
                                      np.stack([r[1] for r in rows]), [r[2] for r in rows]))
         # every GT sequence of the split counts, also those without any refined track
-        names = sorted(set(list_sequences(self.seq_root)) | set(by_seq))
+        if self.sequences is not None:
+            extra = sorted(set(by_seq) - set(self.sequences))
+            if extra:
+                raise ValueError(f'TrackRefineMetric: refined tracks of sequence {extra[0]!r}, '
+                                 f'which is not in `sequences`')
+            names = self.sequences
+        else:
+            names = sorted(set(list_sequences(self.seq_root)) | set(by_seq))
         sequences = [read_sequence(os.path.join(self.seq_root, name)) for name in names]
         tracksets = [TrackSet(s.name, by_seq.get(s.name, []), len(s)) for s in sequences]
         if self.out_dir:
             os.makedirs(self.out_dir, exist_ok=True)
             for ts in tracksets:
                 ts.save(os.path.join(self.out_dir, f'{ts.sequence_name}.npz'))
+        if self.write_only:
+            return {}
         report = evaluate_all(gt_eval_set(sequences), trackset_eval_set(sequences, tracksets),
                               self.classes, with_mot=self.with_mot)
         print_log('\n' + report.table(f'refined tracks ({len(sequences)} sequences)'),

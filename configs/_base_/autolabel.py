@@ -1,0 +1,27 @@
+# Auto-labelling defaults (ctrl_plugin.apis.AutoLabeler; tools/autolabel.py). Each stage is
+# named here; a config in configs/autolabel/ overrides what differs (one _base_ level).
+custom_imports = dict(imports=['ctrl_plugin'], allow_failed_imports=False)
+class_names = ['Car', 'Pedestrian', 'Cyclist']
+
+# base detections: type 'simulated' (the calibrated simulated detector; needs GT),
+# 'directory' (path: a directory of <sequence>.npz detection files) or 'results'
+# (path: an mmdet3d DumpResults pickle of any detector's test run)
+detector = dict(type='simulated', preset='waymo_offline_v2', seed=0)
+# the bidirectional immortal tracker (TASK_UTILS; defaults: the issue-15 settings)
+tracker = dict(type='BidirectionalImmortalTracker')
+# the refiner's proposals: rescoring model (tools/rescore_tracks.py fit) and temporal
+# smoothing window (boxes); both None: the tracks themselves
+proposals = dict(rescorer=None, smoothing_window=None)
+# track databases (tools/create_track_data.py options): crop growth (m), points per proposal
+track_data = dict(extra_width=2.0, max_points=1024, seed=0)
+# refiner: an mmdet3d config + checkpoint (TrackRefiner), Track TTA on or off, optional
+# cfg_options for its config; config None: no refiner, the labels are the proposals
+refiner = dict(config=None, checkpoint=None, tta=False)
+# post-processing steps in order (TASK_UTILS): empty-box removal, TCO with the paper's settings
+postprocess = [
+    dict(type='EmptyBoxRemover', min_points=1),
+    dict(type='TrackCoherenceOptimizer', classes=['Car', 'Cyclist'], k=10, min_points=60,
+         height_margin=1.0, max_correspondence=2.0),
+]
+# the report: sequences pictured, BEV frames per sequence, vehicle tracks in the shapes plot
+report = dict(max_sequences=4, bev_frames=1, shapes=3)

@@ -1,0 +1,181 @@
+"""The stages of :class:`~.autolabeler.AutoLabeler` after the per-sequence ones: the refiner
+in mmengine's test loop, post-processing and exports per sequence, and the run-wide outputs
+(``infos.pkl``, ``waymo_pred.npz``, ``manifest.json``, ``errors.json``, the report).
+
+Paths and keys as in :mod:`.autolabeler`; TrackSets are world frame.
+"""
+import json
+import os
+import time
+from typing import Dict, List
+
+from ..data import read_sequence
+from ..structures import TrackSet
+from ..utils.io import atomic_write
+from . import autolabel_stages as stages
+from . import exports
+
+
+def refined_path(labeler, out_dir: str, name: str) -> str:
+    """The refined TrackSet of ``name`` (the proposals when no refiner is configured)."""
+    folder = 'refined' if labeler.settings['refiner'] is not None else 'proposals'
+    return os.path.join(out_dir, folder, name + '.npz')
+
+
+def refine(labeler, seq_root: str, out_dir: str, names: List[str], keys: Dict[str, dict],
+           resume: bool):
+    """Run the refiner checkpoint over the track databases of the sequences not yet refined
+    (all ranks: mmengine's test loop shards them); returns the stage's summary."""
+    from .autolabeler import StageSummary, read_key, up_to_date, write_key
+    summ = StageSummary('refine')
+    ref = labeler.settings['refiner']
+    if ref is None:
+        return summ
+    from mmengine.dist import get_dist_info
+    from mmengine.runner import Runner
+
+    from .config import enable_tta, load_config
+    folder = os.path.join(out_dir, 'refined')
+    pending = [n for n in names if not (resume and up_to_date(
+        refined_path(labeler, out_dir, n), keys[n]['refine']))]
+    summ.kept = len(names) - len(pending)
+    if pending:
+        start = time.perf_counter()
+        manifest = os.path.join(out_dir, 'trackdata', 'autolabel_manifest.json')
+        rank, _ = get_dist_info()
+        if rank == 0:
+            entries = [dict(name=n, file=n + '.npz', tracks=(read_key(os.path.join(
+                out_dir, 'trackdata', n + '.npz')) or {}).get('counts', {}).get('tracks', 0))
+                for n in pending]
+            with atomic_write(manifest, 'w') as fh:
+                json.dump(dict(split='autolabel', sequences=entries,
+                               meta=dict(seq_root=os.path.abspath(seq_root))), fh, indent=1)
+        if get_dist_info()[1] > 1:
+            from mmengine.dist import barrier
+            barrier()
+        cfg = load_config(ref['config'], work_dir=os.path.join(out_dir, 'work'),
+                          cfg_options=ref.get('cfg_options'), launcher=labeler.launcher)
+        cfg.test_dataloader.dataset.ann_file = manifest
+        cfg.test_evaluator = dict(type='TrackRefineMetric', seq_root=seq_root,
+                                  sequences=pending, write_only=True, with_mot=False,
+                                  out_dir=folder)
+        if ref.get('tta'):
+            enable_tta(cfg)
+        cfg.load_from = None
+        runner = Runner.from_cfg(cfg)
+        runner.load_checkpoint(ref['checkpoint'], strict=True)
+        runner.test()
+        summ.seconds = time.perf_counter() - start
+        if rank == 0:
+            for n in pending:
+                path = refined_path(labeler, out_dir, n)
+                ts = TrackSet.load(path)
+                write_key(path, keys[n]['refine'], counts=dict(tracks=len(ts), boxes=sum(
+                    len(t) for t in ts)))
+        summ.run = len(pending)
+    for n in names:
+        rec = read_key(refined_path(labeler, out_dir, n)) or {}
+        summ.tracks += rec.get('counts', {}).get('tracks', 0)
+        summ.boxes += rec.get('counts', {}).get('boxes', 0)
+    return summ
+
+
+def finish_job(job) -> dict:
+    """Post-process and export one sequence (this process, one thread); returns
+    ``{stage: (ran, seconds, counts)}`` or ``{'error': message}``."""
+    import torch
+    torch.set_num_threads(1)
+    import ctrl_plugin  # noqa: F401
+
+    from .autolabeler import read_key, up_to_date, write_key
+    seq_dir, in_path, out_dir, steps, keys, resume, strict = job
+    out = {}
+    try:
+        seq = read_sequence(seq_dir)
+        final = os.path.join(out_dir, 'final', seq.name + '.npz')
+        ts = None
+        if resume and up_to_date(final, keys['postprocess']):
+            out['postprocess'] = (False, 0.0, read_key(final).get('counts', {}))
+        else:
+            start = time.perf_counter()
+            ts = stages.postprocess(seq, TrackSet.load(in_path), steps)
+            os.makedirs(os.path.dirname(final), exist_ok=True)
+            ts.save(final)
+            counts = dict(tracks=len(ts), boxes=sum(len(t) for t in ts))
+            write_key(final, keys['postprocess'], counts=counts)
+            out['postprocess'] = (True, time.perf_counter() - start, counts)
+        samples = os.path.join(out_dir, 'det3d_samples', seq.name + '.pkl')
+        if resume and up_to_date(samples, keys['export']):
+            out['export'] = (False, 0.0, read_key(samples).get('counts', {}))
+        else:
+            start = time.perf_counter()
+            ts = ts or TrackSet.load(final)
+            exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'))
+            os.makedirs(os.path.dirname(samples), exist_ok=True)
+            exports.write_det3d_samples(samples, seq, ts)
+            counts = dict(tracks=len(ts), boxes=sum(len(t) for t in ts))
+            write_key(samples, keys['export'], counts=counts)
+            out['export'] = (True, time.perf_counter() - start, counts)
+    except (ValueError, FileNotFoundError, OSError) as err:
+        if strict:
+            raise
+        return dict(error=f'{type(err).__name__}: {err}')
+    return out
+
+
+def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], keys, resume,
+                     strict, result) -> None:
+    """Post-processing and exports of this rank's sequences into ``result``."""
+    from mmengine.dist import get_dist_info
+
+    from ..utils.processes import run_jobs
+    from .autolabeler import StageSummary
+    jobs = [(os.path.join(seq_root, n), refined_path(labeler, out_dir, n), out_dir,
+             labeler.settings['postprocess'], keys[n], resume, strict) for n in names]
+    print(f'[autolabel] post-processing and exports of {len(jobs)} sequence(s)')
+    outcomes = dict(zip(names, run_jobs(finish_job, jobs, labeler.workers)))
+    for stage in ('postprocess', 'export'):
+        result.stages[stage] = StageSummary(stage)
+    for n, res in outcomes.items():
+        if 'error' in res:
+            result.errors[n] = res['error']
+            continue
+        for stage, (ran, sec, counts) in res.items():
+            s = result.stages[stage]
+            s.run, s.kept, s.seconds = s.run + int(ran), s.kept + int(not ran), s.seconds + sec
+            s.boxes += counts.get('boxes', 0)
+            s.tracks += counts.get('tracks', 0)
+    for stage in ('postprocess', 'export'):
+        print(result.stages[stage].line())
+    rank, world = get_dist_info()
+    if world > 1:  # rank 0 merges every rank's errors
+        with atomic_write(os.path.join(out_dir, f'errors.rank{rank}.json'), 'w') as fh:
+            json.dump(result.errors, fh)
+
+
+def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str:
+    """Rank 0: ``infos.pkl``, ``waymo_pred.npz``, ``manifest.json``, ``errors.json`` and the
+    report; returns the report path."""
+    from .autolabel_report import write_report
+    start = time.perf_counter()
+    seqs = [read_sequence(os.path.join(seq_root, n)) for n in result.sequences]
+    finals = [TrackSet.load(os.path.join(out_dir, 'final', s.name + '.npz')) for s in seqs]
+    infos = []
+    for s in seqs:
+        import mmengine
+        infos += mmengine.load(os.path.join(out_dir, 'labels', s.name, 'sequence.pkl'))[
+            'data_list']
+    classes = seqs[0].classes if seqs else ('Car', 'Pedestrian', 'Cyclist')
+    exports.write_infos_pkl(os.path.join(out_dir, 'infos.pkl'), infos, classes)
+    if seqs:
+        exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs, finals)
+    with atomic_write(os.path.join(out_dir, 'errors.json'), 'w') as fh:
+        json.dump(result.errors, fh, indent=1)
+    with atomic_write(os.path.join(out_dir, 'manifest.json'), 'w') as fh:
+        json.dump(dict(settings=labeler.settings, sequences=result.sequences,
+                       keys={n: keys[n] for n in result.sequences},
+                       stages={k: vars(v) for k, v in result.stages.items()}), fh, indent=1,
+                  default=str)
+    path = write_report(labeler, seqs, out_dir, result)
+    print(f'[autolabel] exports and report: {time.perf_counter() - start:.1f} s -> {path}')
+    return path

@@ -1,0 +1,196 @@
+"""The report of an auto-labelling run: ``report.md`` and a self-contained ``report.html``
+(pictures embedded as base64 PNG), written from one list of blocks.
+
+Contents: the configuration, one row per stage (sequences run / up to date / failed, tracks,
+boxes, seconds), failed sequences, and per sequence (at most ``report.max_sequences``) BEV
+pictures of ``report.bev_frames`` frames before (proposals) and after refinement and
+post-processing (tracks coloured by id; GT solid when present; ego frame, metres) and the
+stacked shapes of a few of its longest vehicle tracks (box coordinates). When every frame has
+GT, the all-stages table (L2 3D APH, T-FN, H-TP, MOTA per class; our evaluator, the official
+Waymo semantics) is added.
+"""
+import base64
+import html
+import os
+from typing import List
+
+import numpy as np
+
+from ..structures import Sequence, SequenceDetections, TrackSet
+
+STAGE_FILES = (('base detections', 'detections'), ('tracks', 'tracks'),
+               ('proposals', 'proposals'), ('refined', 'refined'), ('labels (final)', 'final'))
+
+
+def _stage_table(result) -> tuple:
+    head = ['stage', 'run', 'up to date', 'failed', 'tracks', 'boxes', 'seconds']
+    rows = [[s.name, s.run, s.kept, s.failed, s.tracks, s.boxes, f'{s.seconds:.1f}']
+            for s in result.stages.values()]
+    return head, rows
+
+
+def _quality_table(seqs: List[Sequence], out_dir: str) -> tuple:
+    """All stages scored against the GT (the sequences must carry GT in every frame)."""
+    from ..evaluation.functional import (
+        detections_eval_set,
+        evaluate_all,
+        gt_eval_set,
+        trackset_eval_set,
+    )
+    gt = gt_eval_set(seqs)
+    head = ['class', 'stage', 'L2 3D APH %', 'T-FN %', 'H-TP %', 'MOTA %']
+    rows = []
+    reports = []
+    for title, folder in STAGE_FILES:
+        paths = [os.path.join(out_dir, folder, s.name + '.npz') for s in seqs]
+        if not all(os.path.isfile(p) for p in paths):
+            continue
+        if folder == 'detections':
+            pred = detections_eval_set(seqs, [SequenceDetections.load(p) for p in paths])
+            rep = evaluate_all(gt, pred, with_mot=False)
+        else:
+            rep = evaluate_all(gt, trackset_eval_set(seqs, [TrackSet.load(p) for p in paths]),
+                               with_mot=True)
+        reports.append((title, rep))
+    for c in ('Car', 'Pedestrian', 'Cyclist'):
+        for title, rep in reports:
+            ins = rep.inspection.get(c)
+            if ins is None:
+                continue
+            mot = rep.mot.get(c) if rep.mot else None
+            rows.append([c, title, f'{100 * rep.det_3d.aph[(c, 2)]:.2f}', f'{ins.t_fn_pct:.2f}',
+                         f'{ins.h_tp_pct:.2f}', 'n/a' if mot is None else f'{100 * mot.mota:.2f}'])
+    return head, rows
+
+
+def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int) -> list:
+    """BEV pictures (before / after) of ``frames`` frames and one shapes picture."""
+    from ..geometry import world_to_ego_boxes
+    from ..visualization import plot_bev
+    before = TrackSet.load(os.path.join(out_dir, folder, seq.name + '.npz')).by_frame()
+    after_ts = TrackSet.load(os.path.join(out_dir, 'final', seq.name + '.npz'))
+    after = after_ts.by_frame()
+    blocks = []
+    picks = np.unique(np.linspace(0, len(seq) - 1, frames + 2)[1:-1].round().astype(int)) \
+        if len(seq) else []
+    for f in picks:
+        pts = seq.load_points(int(f))
+        gt = seq.frames[f].gt
+        for tag, by in (('proposals', before), ('labels', after)):
+            ft = by.get(int(f))
+            boxes = world_to_ego_boxes(ft.boxes_world, seq.frames[f].ego2world) if ft else None
+            path = os.path.join(out_dir, 'report', f'{seq.name}_{f:04d}_{tag}.png')
+            plot_bev(path, pts, gt.bboxes_3d if gt is not None else None,
+                     seq.gt_labels(int(f)) if gt is not None else None,
+                     ('Car', 'Pedestrian', 'Cyclist'), title=f'{seq.name} frame {f}: {tag}',
+                     pred_boxes=boxes, pred_ids=None if ft is None else ft.track_ids)
+            blocks.append(('img', path, f'{seq.name}, frame {f}, {tag} (dashed: tracks '
+                           'coloured by id; solid: GT when present; ego frame, metres)'))
+    shape = _shapes_picture(seq, out_dir, folder, after_ts, shapes)
+    if shape:
+        blocks.append(('img', shape, f'{seq.name}: stacked points of its {shapes} longest '
+                       'vehicle tracks in box coordinates, before and after'))
+    return blocks
+
+
+def _shapes_picture(seq: Sequence, out_dir: str, folder: str, after: TrackSet, count: int):
+    from ..postprocess import crop_track_points
+    from ..structures import Track
+    from ..visualization.shapes import ShapePanel, plot_track_shapes, stack_shapes
+    before = {t.track_id: t for t in TrackSet.load(os.path.join(out_dir, folder,
+                                                                seq.name + '.npz'))}
+    chosen = sorted((t for t in after if t.label == 0 and t.track_id in before), key=len,
+                    reverse=True)[:count]
+    if not chosen:
+        return None
+    panels = []
+    for r, t in enumerate(chosen):
+        for title, track in ((f'track {t.track_id}: proposals', before[t.track_id]),
+                             ('labels', t)):
+            panels.append((r, title, Track(f'{len(panels)}', track.label, track.frame_idx,
+                                           track.boxes_world, track.scores, track.source,
+                                           validate=False)))
+    crops = crop_track_points(TrackSet(seq.name, [p[2] for p in panels], len(seq)), seq,
+                              height_margin=1.0)
+    rows = [[] for _ in chosen]
+    for r, title, track in panels:
+        rows[r].append(ShapePanel(title, stack_shapes(crops[track.track_id].points),
+                                  np.median(track.boxes_world[:, 3:6], axis=0)))
+    path = os.path.join(out_dir, 'report', f'{seq.name}_shapes.png')
+    return plot_track_shapes(path, rows, title=f'{seq.name}: stacked shapes')
+
+
+def write_report(labeler, seqs: List[Sequence], out_dir: str, result) -> str:
+    """Write ``report.md`` and ``report.html`` under ``out_dir``; returns the ``.md`` path."""
+    s = labeler.settings
+    opts = dict(dict(max_sequences=4, bev_frames=1, shapes=3), **s['report'])
+    ref = s['refiner']
+    blocks = [('h1', 'Auto-labelling report'),
+              ('p', f'{len(seqs)} sequence(s) labelled, {len(result.errors)} failed. '
+                    f'Detector: {s["detector"]}; tracker: {s["tracker"]}; proposals: '
+                    f'{s["proposals"]}; refiner: '
+                    + ('none (labels from the proposals)' if ref is None else
+                       f'{ref["config"]} @ {ref["checkpoint"]}, TTA {bool(ref.get("tta"))}')
+                    + f'; post-processing: {[d["type"] for d in s["postprocess"]] or "none"}.'),
+              ('h2', 'Stages'), ('table',) + _stage_table(result)]
+    if result.errors:
+        blocks += [('h2', 'Failed sequences (skipped)'),
+                   ('table', ['sequence', 'error'], [[k, v] for k, v in result.errors.items()])]
+    if seqs and all(f.gt is not None for q in seqs for f in q.frames):
+        blocks += [('h2', 'Quality against the GT (LEVEL_2)'), ('table',) + _quality_table(
+            seqs, out_dir)]
+    folder = 'proposals'
+    for seq in seqs[:int(opts['max_sequences'])]:
+        blocks.append(('h2', f'Sequence {seq.name}'))
+        blocks += _pictures(seq, out_dir, folder, int(opts['bev_frames']), int(opts['shapes']))
+    md_path = os.path.join(out_dir, 'report.md')
+    with open(md_path, 'w') as fh:
+        fh.write(render_markdown(blocks, out_dir))
+    with open(os.path.join(out_dir, 'report.html'), 'w') as fh:
+        fh.write(render_html(blocks))
+    return md_path
+
+
+def render_markdown(blocks: list, root: str) -> str:
+    """Markdown of the blocks (pictures linked relative to ``root``)."""
+    out = []
+    for b in blocks:
+        if b[0] in ('h1', 'h2'):
+            out.append(('# ' if b[0] == 'h1' else '## ') + b[1])
+        elif b[0] == 'p':
+            out.append(b[1])
+        elif b[0] == 'table':
+            out.append('| ' + ' | '.join(map(str, b[1])) + ' |')
+            out.append('|' + '---|' * len(b[1]))
+            out += ['| ' + ' | '.join(map(str, r)) + ' |' for r in b[2]]
+        elif b[0] == 'img':
+            out.append(f'![{b[2]}]({os.path.relpath(b[1], root)})')
+        out.append('')
+    return '\n'.join(out)
+
+
+def render_html(blocks: list) -> str:
+    """One self-contained HTML page of the blocks (pictures embedded)."""
+    esc = html.escape
+    body = []
+    for b in blocks:
+        if b[0] in ('h1', 'h2'):
+            body.append(f'<{b[0]}>{esc(b[1])}</{b[0]}>')
+        elif b[0] == 'p':
+            body.append(f'<p>{esc(b[1])}</p>')
+        elif b[0] == 'table':
+            head = ''.join(f'<th>{esc(str(h))}</th>' for h in b[1])
+            rows = ''.join('<tr>' + ''.join(f'<td>{esc(str(v))}</td>' for v in r) + '</tr>'
+                           for r in b[2])
+            body.append(f'<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>')
+        elif b[0] == 'img':
+            with open(b[1], 'rb') as fh:
+                data = base64.b64encode(fh.read()).decode()
+            body.append(f'<figure><img alt="{esc(b[2])}" src="data:image/png;base64,{data}">'
+                        f'<figcaption>{esc(b[2])}</figcaption></figure>')
+    style = ('body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:'
+             'collapse}td,th{border:1px solid #999;padding:2px 8px;text-align:right}'
+             'img{max-width:540px;display:inline-block}figure{display:inline-block;margin:4px}')
+    return ('<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>Auto-labelling '
+            f'report</title><style>{style}</style></head><body>\n' + '\n'.join(body)
+            + '\n</body></html>\n')

@@ -1,0 +1,304 @@
+"""Auto-labelling in one call: raw LiDAR sequences → labels (detector → tracker → proposals →
+track databases → refiner (+ Track TTA) → post-processing → exports → report).
+
+``AutoLabeler(cfg).run(seq_root, out_dir)``; ``cfg`` is an mmengine config (file path, dict or
+``Config``) with the keys of ``configs/_base_/autolabel.py``: ``detector``, ``tracker``,
+``proposals``, ``track_data``, ``refiner`` (``config``, ``checkpoint``, ``tta``, optional
+``cfg_options``; None: labels from the proposals), ``postprocess`` (list of ``TASK_UTILS``
+steps), ``report``.
+
+Output layout (``out_dir``)::
+
+    detections/<seq>.npz   tracks/<seq>.npz   proposals/<seq>.npz   trackdata/<seq>.npz
+    refined/<seq>.npz      final/<seq>.npz    (TrackSets, world frame)
+    labels/<seq>/sequence.pkl   (the input's infos with the predicted instances, ego frame)
+    det3d_samples/<seq>.pkl     infos.pkl   waymo_pred.npz   (exports, see .exports)
+    report.md   report.html   report/*.png   manifest.json   errors.json
+
+**Resumable per (stage, sequence)**: every output ``X`` is written atomically and then its
+key file ``X.key.json`` (the stage's settings chained with its upstream key — the sequence
+index bytes, the detections source, the refiner config and checkpoint bytes); with
+``resume=True`` an output whose key file matches is kept, anything else is redone, so a run
+killed at any point and restarted redoes only unfinished or invalidated work.
+
+**Distributed**: with ``launcher='pytorch'`` (``torchrun``) the per-sequence stages are
+sharded over the ranks (sequence ``k`` on rank ``k mod world``), the refiner runs in
+mmengine's test loop over all ranks, and rank 0 writes the run-wide exports and the report.
+
+A sequence that fails (bad input) is reported in ``errors.json`` and the report and skipped;
+``strict=True`` raises instead.
+"""
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+from mmengine.config import Config
+
+from ..data import list_sequences, read_sequence
+from ..structures import SequenceDetections, TrackSet
+from ..utils.io import atomic_write
+from . import autolabel_stages as stages
+
+#: per-sequence stages in order, with their output folder and file suffix
+SEQUENCE_STAGES = (('detect', 'detections', '.npz'), ('track', 'tracks', '.npz'),
+                   ('proposals', 'proposals', '.npz'), ('trackdata', 'trackdata', '.npz'))
+
+
+@dataclass
+class StageSummary:
+    """What one stage did: sequences run / kept (up to date) / failed, boxes and tracks of
+    its outputs, seconds spent running."""
+
+    name: str
+    run: int = 0
+    kept: int = 0
+    failed: int = 0
+    boxes: int = 0
+    tracks: int = 0
+    seconds: float = 0.0
+
+    def line(self) -> str:
+        """One summary line."""
+        return (f'[autolabel] {self.name:<11} {self.run} run, {self.kept} up to date, '
+                f'{self.failed} failed; {self.tracks} tracks, {self.boxes} boxes; '
+                f'{self.seconds:.1f} s')
+
+
+@dataclass
+class AutoLabelResult:
+    """Result of :meth:`AutoLabeler.run`: per-stage summaries, failed sequences
+    (``{name: message}``), the labelled sequence names and the report path (rank 0)."""
+
+    stages: Dict[str, StageSummary] = field(default_factory=dict)
+    errors: Dict[str, str] = field(default_factory=dict)
+    sequences: List[str] = field(default_factory=list)
+    report: Optional[str] = None
+
+
+def read_key(path: str) -> Optional[dict]:
+    """The key record of output ``path`` (None when missing or unreadable)."""
+    try:
+        with open(path + '.key.json') as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return None
+
+
+def write_key(path: str, key: str, **stats) -> None:
+    """Record that output ``path`` is finished for ``key`` (after the output itself)."""
+    with atomic_write(path + '.key.json', 'w') as fh:
+        json.dump(dict(key=key, **stats), fh)
+
+
+def up_to_date(path: str, key: str) -> bool:
+    """``path`` exists and its key record says it was made for ``key``."""
+    rec = read_key(path)
+    return os.path.exists(path) and rec is not None and rec.get('key') == key
+
+
+def _counts(obj) -> dict:
+    if isinstance(obj, TrackSet):
+        return dict(tracks=len(obj), boxes=sum(len(t) for t in obj))
+    if isinstance(obj, SequenceDetections):
+        return dict(tracks=0, boxes=sum(len(f) for f in obj.frames))
+    return dict(tracks=int(obj.get('tracks', 0)), boxes=int(obj.get('proposals', 0)))
+
+
+def stage_list(settings: dict) -> tuple:
+    """The per-sequence stages a run needs (no track databases without a refiner)."""
+    return SEQUENCE_STAGES if settings['refiner'] is not None else SEQUENCE_STAGES[:3]
+
+
+def sequence_job(job) -> dict:
+    """Run the per-sequence stages (detect → trackdata) of one sequence in this process;
+    returns ``{stage: (ran, seconds, counts)}`` or ``{'error': message}``."""
+    import torch
+    torch.set_num_threads(1)
+    import ctrl_plugin  # noqa: F401  (registers the tracker and the steps)
+    seq_dir, out_dir, settings, keys, resume, strict = job
+    out = {}
+    todo = stage_list(settings)
+    try:
+        seq = read_sequence(seq_dir)
+        prev = None
+        for i, (name, folder, suffix) in enumerate(todo):
+            path = os.path.join(out_dir, folder, seq.name + suffix)
+            if resume and up_to_date(path, keys[name]):
+                out[name] = (False, 0.0, read_key(path).get('counts', {}))
+                prev = None  # read again only if a later stage runs
+                continue
+            if prev is None and i > 0:
+                before = os.path.join(out_dir, todo[i - 1][1], seq.name + '.npz')
+                prev = SequenceDetections.load(before) if i == 1 else TrackSet.load(before)
+            start = time.perf_counter()
+            prev = _run_stage(name, seq, prev, path, settings)
+            counts = _counts(prev)
+            write_key(path, keys[name], counts=counts)
+            out[name] = (True, time.perf_counter() - start, counts)
+    except (ValueError, FileNotFoundError, OSError) as err:
+        if strict:
+            raise
+        return dict(error=f'{type(err).__name__}: {err}')
+    return out
+
+
+def _run_stage(name: str, seq, prev, path: str, settings: dict):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    if name == 'detect':
+        results = None
+        if settings['detector']['type'] == 'results':
+            results = stages.group_results(settings['detector']['path'], [seq])
+        out = stages.detect(seq, settings['detector'], results)
+    elif name == 'track':
+        out = stages.track(seq, prev, settings['tracker'])
+    elif name == 'proposals':
+        out = stages.proposals(prev, settings['proposals'])
+    else:
+        return stages.build_track_data(seq, prev, path, settings['track_data'])
+    out.save(path)
+    return out
+
+
+class AutoLabeler:
+    """Auto-labelling of many sequences with one config (see module docstring).
+
+    Args:
+        cfg: config path, dict or ``mmengine.Config`` (``configs/autolabel/``).
+        launcher: ``'none'`` or ``'pytorch'`` / ``'slurm'`` (mmengine's ``init_dist``).
+        workers: worker processes for the per-sequence stages (one thread each).
+    """
+
+    def __init__(self, cfg, *, launcher: str = 'none', workers: int = 1) -> None:
+        if isinstance(cfg, (str, os.PathLike)):
+            cfg = Config.fromfile(os.fspath(cfg))
+        elif isinstance(cfg, dict):
+            cfg = Config(cfg)
+        self.cfg = cfg
+        self.launcher, self.workers = launcher, max(1, int(workers))
+        self.settings = dict(
+            detector=stages.check_detector_cfg(cfg.get('detector')),
+            tracker=dict(cfg.get('tracker') or dict(type='BidirectionalImmortalTracker')),
+            proposals=dict(cfg.get('proposals') or {}),
+            track_data=dict(cfg.get('track_data') or {}),
+            refiner=_refiner_cfg(cfg.get('refiner')),
+            postprocess=list(cfg.get('postprocess') or []),
+            report=dict(cfg.get('report') or {}))
+        ref = self.settings['refiner']
+        if ref is not None:
+            for k in ('config', 'checkpoint'):
+                if not ref.get(k) or not os.path.isfile(ref[k]):
+                    raise ValueError(f'refiner.{k}: no file {ref.get(k)!r} (set refiner=None to '
+                                     'label with the proposals)')
+
+    # ------------------------------------------------------------------ keys
+    def _keys(self, seq_dir: str) -> Dict[str, str]:
+        """The chained key of every stage of one sequence."""
+        from ..data.sequence_format import INFO_FILE
+        s = self.settings
+        det = dict(s['detector'])
+        if det['type'] == 'results':
+            det['bytes'] = stages.file_key(det['path'])
+        elif det['type'] == 'directory':
+            det['bytes'] = stages.file_key(os.path.join(
+                det['path'], os.path.basename(os.path.normpath(seq_dir)) + '.npz'))
+        keys = {'detect': stages.stage_key(det, stages.file_key(os.path.join(seq_dir,
+                                                                              INFO_FILE)))}
+        keys['track'] = stages.stage_key(s['tracker'], keys['detect'])
+        keys['proposals'] = stages.stage_key([s['proposals'], stages.file_key(
+            (s['proposals'] or {}).get('rescorer') or '')], keys['track'])
+        keys['trackdata'] = stages.stage_key(s['track_data'], keys['proposals'])
+        ref = s['refiner']
+        keys['refine'] = stages.stage_key(None if ref is None else [
+            ref, self._refiner_bytes()], keys['trackdata'] if ref else keys['proposals'])
+        keys['postprocess'] = stages.stage_key(s['postprocess'], keys['refine'])
+        keys['export'] = stages.stage_key('export-v1', keys['postprocess'])
+        return keys
+
+    def _refiner_bytes(self) -> str:
+        if not hasattr(self, '_ref_key'):
+            ref = self.settings['refiner']
+            self._ref_key = stages.file_key(ref['config']) + stages.file_key(ref['checkpoint'])
+        return self._ref_key
+
+    # ------------------------------------------------------------------ run
+    def run(self, seq_root: str, out_dir: str, *, resume: bool = False,
+            strict: bool = False) -> AutoLabelResult:
+        """Label every sequence under ``seq_root`` into ``out_dir`` (see module docstring)."""
+        from mmengine.dist import barrier, get_dist_info, init_dist, is_distributed
+
+        from ..utils.processes import run_jobs
+        from .autolabel_finish import finish_sequences, refine, write_run_outputs
+        if self.launcher != 'none' and not is_distributed():
+            init_dist(self.launcher)
+        rank, world = get_dist_info()
+        names = list_sequences(seq_root)
+        if not names:
+            raise ValueError(f'seq_root {seq_root}: no sequences (directories with '
+                             'sequence.pkl)')
+        os.makedirs(out_dir, exist_ok=True)
+        result = AutoLabelResult(sequences=[])
+        dirs = {n: os.path.join(seq_root, n) for n in names}
+        keys = {n: self._keys(dirs[n]) for n in names}
+        mine = names[rank::world]
+        jobs = [(dirs[n], out_dir, self.settings, keys[n], resume, strict) for n in mine]
+        todo = stage_list(self.settings)
+        print(f'[autolabel] {len(names)} sequence(s) in {seq_root}; rank {rank}/{world}: '
+              f'{len(mine)}; per-sequence stages ({", ".join(s[0] for s in todo)})')
+        outcomes = dict(zip(mine, run_jobs(sequence_job, jobs, self.workers)))
+        for name, _, _ in todo:
+            result.stages[name] = StageSummary(name)
+        for n, res in outcomes.items():
+            if 'error' in res:
+                result.errors[n] = res['error']
+                continue
+            for stage, (ran, sec, counts) in res.items():
+                summ = result.stages[stage]
+                summ.run += int(ran)
+                summ.kept += int(not ran)
+                summ.seconds += sec
+                summ.boxes += counts.get('boxes', 0)
+                summ.tracks += counts.get('tracks', 0)
+        for name, _, _ in todo:
+            result.stages[name].failed = len(result.errors)
+            print(result.stages[name].line())
+        for n, msg in result.errors.items():
+            print(f'[autolabel] {n}: skipped: {msg}')
+        if world > 1:
+            barrier()
+        # every rank: the sequences whose per-sequence stages are finished (on any rank)
+        last, folder, suffix = todo[-1]
+        good = [n for n in names if up_to_date(os.path.join(out_dir, folder, n + suffix),
+                                               keys[n][last])]
+        result.stages['refine'] = refine(self, seq_root, out_dir, good, keys, resume)
+        print(result.stages['refine'].line())
+        if world > 1:
+            barrier()
+        finish_sequences(self, seq_root, out_dir, [n for n in good if n in mine], keys, resume,
+                         strict, result)
+        if world > 1:
+            barrier()
+        if rank == 0:
+            result.errors.update(_all_errors(out_dir, result.errors))
+            result.sequences = [n for n in good if n not in result.errors]
+            result.report = write_run_outputs(self, seq_root, out_dir, result, keys)
+        return result
+
+
+def _refiner_cfg(ref) -> Optional[dict]:
+    """The ``refiner`` config as a plain dict, or None when no refiner is configured."""
+    if not ref or not ref.get('config'):
+        return None
+    return dict(config=ref['config'], checkpoint=ref.get('checkpoint'),
+                tta=bool(ref.get('tta', False)), cfg_options=dict(ref.get('cfg_options') or {}))
+
+
+def _all_errors(out_dir: str, own: Dict[str, str]) -> Dict[str, str]:
+    """Errors of every rank: own plus those other ranks recorded in ``errors.rank*.json``."""
+    errors = dict(own)
+    for f in sorted(os.listdir(out_dir)):
+        if f.startswith('errors.rank') and f.endswith('.json'):
+            with open(os.path.join(out_dir, f)) as fh:
+                errors.update(json.load(fh))
+    return errors

@@ -1,0 +1,97 @@
+"""Auto-labelling outputs: labels in the project's sequence format, one mmdet3d info pickle,
+the Waymo-style interchange npz and per-frame ``Det3DDataSample`` pickles.
+
+Labels are **ego-frame** LiDAR boxes ``(x, y, z_bottom, l, w, h, yaw)`` per frame, as the
+input's GT would be, so the written sequences train any mmdet3d detector directly
+(``SequenceFrameDataset``); each predicted instance carries ``bbox_3d``, ``bbox_label_3d``,
+``track_id``, ``num_lidar_pts`` (points inside the box, counted here), ``difficulty``, and ours
+``score`` and ``source`` (:class:`~ctrl_plugin.structures.TrackSource`). The input's GT, when
+there is any, is not copied (the labels replace it). Point files are referenced by absolute
+path, not copied.
+"""
+import os
+import pickle
+from typing import List
+
+import mmengine
+import numpy as np
+
+from ..data.sequence_format import FORMAT_VERSION, INFO_FILE, frame_info
+from ..geometry import count_points_in_boxes, world_to_ego_boxes
+from ..structures import FrameRecord, GTInstances, Sequence, TrackSet
+from ..structures.det3d_samples import trackset_to_det3d_samples
+from ..utils.io import atomic_directory, atomic_write
+
+
+def label_sequence(seq: Sequence, trackset: TrackSet, count_points: bool = True) -> tuple:
+    """``(Sequence with predicted instances, per-frame (scores, sources))`` of ``trackset``
+    (world frame) on ``seq``'s frames; point files by absolute path."""
+    by_frame = trackset.by_frame()
+    frames, extra = [], []
+    for i, frame in enumerate(seq.frames):
+        ft = by_frame.get(i)
+        if ft is None:
+            inst = GTInstances.empty()
+            extra.append((np.zeros(0), np.zeros(0, np.int8)))
+        else:
+            boxes = world_to_ego_boxes(ft.boxes_world, frame.ego2world)
+            pts = count_points_in_boxes(seq.load_points(i), boxes) if count_points else \
+                np.full(len(boxes), -1, np.int64)
+            inst = GTInstances(boxes, ft.labels, ft.track_ids, pts)
+            extra.append((ft.scores, ft.source))
+        frames.append(FrameRecord(frame.frame_idx, frame.timestamp, frame.ego2world,
+                                  os.path.abspath(seq.point_path(i)), frame.num_pts_feats,
+                                  inst, frame.sample_idx, frame.num_points))
+    meta = dict(seq.metainfo, labels_from='ctrl_plugin autolabel',
+                tracker_settings=trackset.metainfo)
+    return Sequence(seq.name, frames, seq.root, meta), extra
+
+
+def label_infos(labelled: Sequence, extra: list) -> List[dict]:
+    """The mmdet3d v2 frame infos of a :func:`label_sequence` result, with ``score`` and
+    ``source`` in every instance."""
+    infos = []
+    for i in range(len(labelled)):
+        info = frame_info(labelled, i)
+        scores, sources = extra[i]
+        for inst, s, src in zip(info.get('instances', []), scores, sources):
+            inst['score'] = float(s)
+            inst['source'] = int(src)
+        infos.append(info)
+    return infos
+
+
+def write_label_sequence(seq: Sequence, trackset: TrackSet, out_root: str) -> List[dict]:
+    """Write ``out_root/<name>/sequence.pkl`` (atomically) with the predicted labels; returns
+    its frame infos."""
+    labelled, extra = label_sequence(seq, trackset)
+    infos = label_infos(labelled, extra)
+    meta = dict(labelled.metainfo, sequence_name=seq.name, format_version=FORMAT_VERSION)
+    meta['classes'] = list(meta['classes'])
+    with atomic_directory(os.path.join(out_root, seq.name)) as tmp:
+        mmengine.dump(dict(metainfo=meta, data_list=infos), os.path.join(tmp, INFO_FILE))
+    return infos
+
+
+def write_infos_pkl(path: str, infos: List[dict], classes) -> str:
+    """One mmdet3d-style info pickle (``metainfo`` + ``data_list`` of every frame)."""
+    with atomic_write(path, 'wb') as fh:
+        pickle.dump(dict(metainfo=dict(classes=list(classes), source='ctrl_plugin autolabel',
+                                       format_version=FORMAT_VERSION), data_list=infos), fh)
+    return path
+
+
+def write_det3d_samples(path: str, seq: Sequence, trackset: TrackSet) -> str:
+    """Per-frame ``Det3DDataSample`` list of one sequence, pickled (ego frames)."""
+    samples = trackset_to_det3d_samples(trackset, seq.poses)
+    with atomic_write(path, 'wb') as fh:
+        pickle.dump(samples, fh)
+    return path
+
+
+def write_waymo_npz(path: str, sequences: List[Sequence], tracksets: List[TrackSet]) -> str:
+    """The Waymo-style interchange npz of all tracks (``tools/evaluate.py --dump-npz``
+    layout)."""
+    from ..evaluation.functional import trackset_eval_set
+    from ..evaluation.functional.export import export_npz
+    return export_npz(trackset_eval_set(sequences, tracksets), path)

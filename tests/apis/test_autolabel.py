@@ -1,0 +1,174 @@
+"""Auto-labelling end to end on the tiny preset with the smoke refiner: labels, exports and the
+report are written; a run killed mid-way and resumed redoes only unfinished work and equals an
+uninterrupted run; a bad sequence is reported and skipped."""
+import html.parser
+import json
+import os
+import pickle
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ctrl_plugin.apis import AutoLabeler
+from ctrl_plugin.data import read_sequence
+from ctrl_plugin.structures import TrackSet
+from tests.conftest import load_tool
+
+REPO = Path(__file__).resolve().parents[2]
+SMOKE = str(REPO / 'configs' / 'smoke' / 'ctrl_refiner_smoke.py')
+
+
+@pytest.fixture(scope='module')
+def tiny_root(tmp_path_factory):
+    """Two tiny synthetic sequences (12 frames each) in one root."""
+    from ctrl_plugin.data.synthetic import generate_split
+    tmp = tmp_path_factory.mktemp('autolabel_data')
+    out = generate_split(str(tmp), 'tiny', num_frames=12, progress=False)
+    root = tmp / 'seqs'
+    root.mkdir()
+    for paths in out.values():
+        for p in paths:
+            shutil.copytree(p, root / os.path.basename(p))
+    return root
+
+
+@pytest.fixture(scope='module')
+def smoke_checkpoint(tmp_path_factory):
+    """The smoke refiner trained one epoch on the conftest's tiny track database."""
+    from tests.conftest import _track_db
+    tmp = tmp_path_factory.mktemp('autolabel_ckpt')
+    manifest, seq_root = _track_db(tmp, 'tdb', 5, {})
+    work = tmp / 'work'
+    opts = [f'train_dataloader.dataset.ann_file={manifest}',
+            f'val_dataloader.dataset.ann_file={manifest}', f'val_evaluator.seq_root={seq_root}',
+            'train_cfg.val_interval=5']
+    assert load_tool('train').main([SMOKE, '--work-dir', str(work), '--cfg-options',
+                                    *opts]) == 0
+    return str(work / 'epoch_1.pth')
+
+
+def config(ckpt, tta=False):
+    return dict(custom_imports=dict(imports=['ctrl_plugin']),
+                detector=dict(type='simulated', preset='waymo_offline_v2', seed=0),
+                tracker=dict(type='BidirectionalImmortalTracker'),
+                proposals=dict(rescorer=None, smoothing_window=5),
+                track_data=dict(extra_width=2.0, max_points=64, seed=0),
+                refiner=dict(config=SMOKE, checkpoint=ckpt, tta=tta),
+                postprocess=[dict(type='EmptyBoxRemover', min_points=1),
+                             dict(type='TrackCoherenceOptimizer', classes=['Car'])],
+                report=dict(max_sequences=1, bev_frames=1, shapes=2))
+
+
+class _Html(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.tags = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+
+
+def test_autolabel_writes_labels_exports_and_report(tiny_root, smoke_checkpoint, tmp_path):
+    out = tmp_path / 'out'
+    res = AutoLabeler(config(smoke_checkpoint)).run(str(tiny_root), str(out))
+    names = sorted(os.listdir(tiny_root))
+    assert res.sequences == names and not res.errors
+    assert [s.run for s in res.stages.values()] == [2] * 7
+    for name in names:
+        seq = read_sequence(tiny_root / name)
+        final = TrackSet.load(out / 'final' / f'{name}.npz')
+        assert final.num_frames == len(seq) and len(final) > 0
+        labels = read_sequence(out / 'labels' / name)  # trainable: our sequence format
+        assert len(labels) == len(seq)
+        assert sum(len(f.gt) for f in labels.frames) == sum(len(t) for t in final)
+        labels.load_points(0)  # points referenced, not copied
+        info = pickle.load(open(out / 'labels' / name / 'sequence.pkl', 'rb'))
+        inst = [i for f in info['data_list'] for i in f['instances']]
+        assert {'bbox_3d', 'bbox_label_3d', 'track_id', 'score', 'source',
+                'num_lidar_pts'} <= set(inst[0])
+        samples = pickle.load(open(out / 'det3d_samples' / f'{name}.pkl', 'rb'))
+        assert len(samples) == len(seq)
+        assert samples[0].pred_instances_3d.bboxes_3d.tensor.shape[1] == 7
+    infos = pickle.load(open(out / 'infos.pkl', 'rb'))
+    assert len(infos['data_list']) == 24
+    npz = np.load(out / 'waymo_pred.npz')
+    assert len(npz['box']) == sum(len(t) for n in names
+                                  for t in TrackSet.load(out / 'final' / f'{n}.npz'))
+    report = (out / 'report.md').read_text()
+    assert '## Stages' in report and 'Quality against the GT' in report
+    parser = _Html()
+    parser.feed((out / 'report.html').read_text())
+    imgs = [a for t, a in parser.tags if t == 'img']
+    assert imgs and all(a['src'].startswith('data:image/png;base64,') for a in imgs)
+    assert any(t == 'table' for t, _ in parser.tags)
+    # everything up to date: a resumed run redoes nothing and changes nothing
+    again = AutoLabeler(config(smoke_checkpoint)).run(str(tiny_root), str(out), resume=True)
+    assert [s.run for s in again.stages.values()] == [0] * 7
+    # another tracker setting invalidates the tracks and everything after them, not the
+    # detections
+    cfg = config(smoke_checkpoint)
+    cfg['tracker'] = dict(type='BidirectionalImmortalTracker', extend_frames=5)
+    third = AutoLabeler(cfg).run(str(tiny_root), str(out), resume=True)
+    assert third.stages['detect'].run == 0 and third.stages['track'].run == 2
+    assert third.stages['export'].run == 2
+
+
+def test_killed_run_resumes_to_the_same_result(tiny_root, smoke_checkpoint, tmp_path):
+    cfg_path = tmp_path / 'autolabel_cfg.py'
+    cfg_path.write_text(''.join(f'{k} = {v!r}\n' for k, v in config(smoke_checkpoint).items()))
+    cmd = [sys.executable, str(REPO / 'tools' / 'autolabel.py'), str(cfg_path), '--seq-root',
+           str(tiny_root), '--out']
+    ref = tmp_path / 'uninterrupted'
+    subprocess.run(cmd + [str(ref)], check=True, cwd=REPO, capture_output=True)
+    out = tmp_path / 'killed'
+    first = sorted(os.listdir(tiny_root))[0]
+    proc = subprocess.Popen(cmd + [str(out)], cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    marker = out / 'tracks' / f'{first}.npz.key.json'
+    deadline = time.time() + 120
+    while not marker.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert marker.exists() and not (out / 'report.md').exists()
+    subprocess.run(cmd + [str(out), '--resume'], check=True, cwd=REPO, capture_output=True)
+    stages = json.loads((out / 'manifest.json').read_text())['stages']
+    assert stages['detect']['kept'] >= 1 and stages['track']['kept'] >= 1  # not redone
+    for name in sorted(os.listdir(tiny_root)):
+        a = TrackSet.load(ref / 'final' / f'{name}.npz')
+        b = TrackSet.load(out / 'final' / f'{name}.npz')
+        assert [t.track_id for t in a] == [t.track_id for t in b]
+        for ta, tb in zip(a, b):
+            assert np.array_equal(ta.frame_idx, tb.frame_idx)
+            assert np.allclose(ta.boxes_world, tb.boxes_world, atol=1e-6)
+            assert np.allclose(ta.scores, tb.scores, atol=1e-6)
+
+
+def test_bad_sequence_is_reported_and_skipped(tiny_root, tmp_path):
+    root = tmp_path / 'seqs'
+    shutil.copytree(tiny_root, root)
+    bad = sorted(os.listdir(root))[0]
+    (root / bad / 'sequence.pkl').write_bytes(b'\x80\x04 not a pickle')
+    cfg = config(None)
+    cfg['refiner'] = dict(config=None)
+    res = AutoLabeler(cfg).run(str(root), str(tmp_path / 'out'))
+    assert list(res.errors) == [bad] and 'sequence.pkl' in res.errors[bad]
+    assert res.sequences == sorted(os.listdir(root))[1:]
+    assert bad in (tmp_path / 'out' / 'report.md').read_text()
+    assert json.loads((tmp_path / 'out' / 'errors.json').read_text()) == res.errors
+    with pytest.raises(ValueError, match='sequence.pkl'):
+        AutoLabeler(cfg).run(str(root), str(tmp_path / 'strict'), strict=True)
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(ValueError, match='detector.type'):
+        AutoLabeler(dict(detector=dict(type='fsd')))
+    with pytest.raises(ValueError, match='refiner.checkpoint'):
+        AutoLabeler(dict(detector=dict(type='simulated'),
+                         refiner=dict(config=SMOKE, checkpoint='/no/such.pth')))

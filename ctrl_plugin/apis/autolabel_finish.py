@@ -59,6 +59,9 @@ def refine(labeler, seq_root: str, out_dir: str, names: List[str], keys: Dict[st
         cfg.test_evaluator = dict(type='TrackRefineMetric', seq_root=seq_root,
                                   sequences=pending, write_only=True, with_mot=False,
                                   out_dir=folder)
+        for key in ('train_dataloader', 'train_cfg', 'optim_wrapper', 'param_scheduler',
+                    'val_dataloader', 'val_cfg', 'val_evaluator'):  # only the test loop runs
+            cfg[key] = None
         if ref.get('tta'):
             enable_tta(cfg)
         cfg.load_from = None

@@ -27,7 +27,7 @@ from typing import Dict, List, Optional
 from ..structures import Sequence, SequenceDetections, TrackSet, check_detections_match
 
 #: detector sources of the ``detector`` config
-DETECTOR_TYPES = ('simulated', 'directory', 'results')
+DETECTOR_TYPES = ('simulated', 'directory', 'results', 'mmdet3d')
 
 
 def stage_key(settings, upstream: str = '') -> str:
@@ -51,7 +51,9 @@ def check_detector_cfg(cfg: dict) -> dict:
     """The ``detector`` config, checked: ``type`` one of :data:`DETECTOR_TYPES`;
     ``simulated``: optional ``preset`` and ``seed``; ``directory``: ``path`` of
     ``<sequence>.npz`` detection files; ``results``: ``path`` of an mmdet3d ``DumpResults``
-    pickle. Raises ``ValueError`` naming the field."""
+    pickle; ``mmdet3d``: ``config`` and ``checkpoint`` of any mmdet3d detector (run in
+    mmengine's test loop, :mod:`.autolabel_detector`), optional ``cfg_options``. Raises
+    ``ValueError`` naming the field."""
     cfg = dict(cfg or {})
     kind = cfg.get('type')
     if kind not in DETECTOR_TYPES:
@@ -62,6 +64,10 @@ def check_detector_cfg(cfg: dict) -> dict:
         raise ValueError(f'detector.path: no directory {cfg["path"]}')
     if kind == 'results' and not os.path.isfile(cfg['path']):
         raise ValueError(f'detector.path: no results file {cfg["path"]}')
+    if kind == 'mmdet3d':
+        for k in ('config', 'checkpoint'):
+            if not cfg.get(k) or not os.path.isfile(cfg[k]):
+                raise ValueError(f'detector.{k}: no file {cfg.get(k)!r}')
     return cfg
 
 
@@ -82,6 +88,9 @@ def detect(seq: Sequence, cfg: dict, results: Optional[Dict[str, SequenceDetecti
                              f'{sorted(PRESETS)}')
         det = SimulatedDetector(config=PRESETS[preset], seed=int(cfg.get('seed', 0)))
         return det.detect_sequence(seq)
+    if kind == 'mmdet3d':
+        raise ValueError(f'sequence {seq.name!r}: the mmdet3d detector stage wrote no '
+                         'detections for it (see the detector run above)')
     if kind == 'directory':
         path = os.path.join(cfg['path'], f'{seq.name}.npz')
         if not os.path.isfile(path):

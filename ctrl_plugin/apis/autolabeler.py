@@ -125,7 +125,8 @@ def sequence_job(job) -> dict:
         prev = None
         for i, (name, folder, suffix) in enumerate(todo):
             path = os.path.join(out_dir, folder, seq.name + suffix)
-            if resume and up_to_date(path, keys[name]):
+            ran_before = name == 'detect' and settings['detector']['type'] == 'mmdet3d'
+            if (resume or ran_before) and up_to_date(path, keys[name]):
                 out[name] = (False, 0.0, read_key(path).get('counts', {}))
                 prev = None  # read again only if a later stage runs
                 continue
@@ -203,6 +204,8 @@ class AutoLabeler:
         elif det['type'] == 'directory':
             det['bytes'] = stages.file_key(os.path.join(
                 det['path'], os.path.basename(os.path.normpath(seq_dir)) + '.npz'))
+        elif det['type'] == 'mmdet3d':
+            det['bytes'] = self._file_keys(det['config'], det['checkpoint'])
         keys = {'detect': stages.stage_key(det, stages.file_key(os.path.join(seq_dir,
                                                                               INFO_FILE)))}
         keys['track'] = stages.stage_key(s['tracker'], keys['detect'])
@@ -217,10 +220,16 @@ class AutoLabeler:
         return keys
 
     def _refiner_bytes(self) -> str:
-        if not hasattr(self, '_ref_key'):
-            ref = self.settings['refiner']
-            self._ref_key = stages.file_key(ref['config']) + stages.file_key(ref['checkpoint'])
-        return self._ref_key
+        ref = self.settings['refiner']
+        return self._file_keys(ref['config'], ref['checkpoint'])
+
+    def _file_keys(self, *paths: str) -> str:
+        """Keys of the files' bytes, each read once per labeler."""
+        cache = self.__dict__.setdefault('_file_key_cache', {})
+        for p in paths:
+            if p not in cache:
+                cache[p] = stages.file_key(p)
+        return '+'.join(cache[p] for p in paths)
 
     # ------------------------------------------------------------------ run
     def run(self, seq_root: str, out_dir: str, *, resume: bool = False,
@@ -241,6 +250,20 @@ class AutoLabeler:
         result = AutoLabelResult(sequences=[])
         dirs = {n: os.path.join(seq_root, n) for n in names}
         keys = {n: self._keys(dirs[n]) for n in names}
+        if self.settings['detector']['type'] == 'mmdet3d':
+            from .autolabel_detector import run_detector
+            readable = []
+            for n in names:  # one bad sequence must not stop the detector's data loader
+                try:
+                    read_sequence(dirs[n])
+                    readable.append(n)
+                except (ValueError, OSError) as err:
+                    if strict:
+                        raise
+                    result.errors[n] = f'{type(err).__name__}: {err}'
+            result.stages['detector'] = run_detector(self, seq_root, out_dir, readable, keys,
+                                                     resume)
+            print(result.stages['detector'].line())
         mine = names[rank::world]
         jobs = [(dirs[n], out_dir, self.settings, keys[n], resume, strict) for n in mine]
         todo = stage_list(self.settings)
@@ -251,7 +274,7 @@ class AutoLabeler:
             result.stages[name] = StageSummary(name)
         for n, res in outcomes.items():
             if 'error' in res:
-                result.errors[n] = res['error']
+                result.errors.setdefault(n, res['error'])
                 continue
             for stage, (ran, sec, counts) in res.items():
                 summ = result.stages[stage]

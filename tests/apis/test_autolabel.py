@@ -172,3 +172,74 @@ def test_config_errors_name_the_field():
     with pytest.raises(ValueError, match='refiner.checkpoint'):
         AutoLabeler(dict(detector=dict(type='simulated'),
                          refiner=dict(config=SMOKE, checkpoint='/no/such.pth')))
+
+
+def _register_centroid_detector():
+    """A stand-in mmdet3d detector (registered once): one car box per frame at the mean of
+    the points within 20 m, through the real Runner, dataset and DumpResults path."""
+    import torch
+    from mmdet3d.models.detectors import Base3DDetector
+    from mmdet3d.registry import MODELS
+    from mmdet3d.structures import LiDARInstance3DBoxes
+    from mmengine.structures import InstanceData
+
+    if 'CentroidTestDetector' in MODELS.module_dict:
+        return
+
+    @MODELS.register_module()
+    class CentroidTestDetector(Base3DDetector):
+        def __init__(self, data_preprocessor=None, init_cfg=None):
+            super().__init__(data_preprocessor=data_preprocessor, init_cfg=init_cfg)
+            self.offset = torch.nn.Parameter(torch.zeros(2))
+
+        def extract_feat(self, batch_inputs_dict):
+            return batch_inputs_dict['points']
+
+        def loss(self, batch_inputs_dict, batch_data_samples):
+            return dict(loss=self.offset.sum() * 0)
+
+        def _forward(self, batch_inputs_dict, batch_data_samples=None):
+            return self.extract_feat(batch_inputs_dict)
+
+        def predict(self, batch_inputs_dict, batch_data_samples):
+            for pts, sample in zip(batch_inputs_dict['points'], batch_data_samples):
+                near = pts[pts[:, :2].norm(dim=1) < 20]
+                xy = near[:, :2].mean(0) + self.offset
+                inst = InstanceData()
+                inst.bboxes_3d = LiDARInstance3DBoxes(torch.tensor(
+                    [[float(xy[0]), float(xy[1]), -1.0, 4.5, 1.9, 1.6, 0.0]]))
+                inst.scores_3d = torch.tensor([0.9])
+                inst.labels_3d = torch.tensor([0])
+                sample.pred_instances_3d = inst
+            return batch_data_samples
+
+
+def test_any_mmdet3d_detector_through_the_test_loop(tiny_root, tmp_path):
+    import torch
+    _register_centroid_detector()
+    base = REPO / 'configs' / '_base_' / 'datasets' / 'sequence_frames_3class.py'
+    det_cfg = tmp_path / 'centroid.py'
+    det_cfg.write_text(
+        f"_base_ = [{str(base)!r}]\n"
+        "model = dict(type='CentroidTestDetector', data_preprocessor=dict("
+        "type='Det3DDataPreprocessor'))\n"
+        "test_dataloader = dict(num_workers=0, persistent_workers=False)\n"
+        "test_cfg = dict(type='TestLoop')\n"
+        "env_cfg = dict(dist_cfg=dict(backend='gloo'))\n")
+    ckpt = tmp_path / 'centroid.pth'
+    torch.save(dict(state_dict=dict(offset=torch.zeros(2)), meta={}), ckpt)
+    cfg = config(None)
+    cfg['detector'] = dict(type='mmdet3d', config=str(det_cfg), checkpoint=str(ckpt))
+    cfg['refiner'] = dict(config=None)
+    cfg['postprocess'] = []
+    out = tmp_path / 'out'
+    res = AutoLabeler(cfg).run(str(tiny_root), str(out))
+    assert not res.errors and res.stages['detector'].run == 2
+    for name in sorted(os.listdir(tiny_root)):
+        from ctrl_plugin.structures import SequenceDetections
+        dets = SequenceDetections.load(out / 'detections' / f'{name}.npz')
+        assert len(dets) == 12 and all(len(f) == 1 for f in dets.frames)
+        assert np.allclose(dets.frames[0].bboxes_3d[0, 3:6], [4.5, 1.9, 1.6])
+        assert len(TrackSet.load(out / 'final' / f'{name}.npz')) >= 1
+    again = AutoLabeler(cfg).run(str(tiny_root), str(out), resume=True)
+    assert again.stages['detector'].run == 0 and again.stages['detector'].kept == 2

@@ -17,6 +17,7 @@ from mmdet3d.registry import DATASETS
 from mmdet3d.structures import LiDARInstance3DBoxes
 from mmengine.registry import DefaultScope
 
+from ..data.neighbour_frames import NeighbourFrame, neighbour_indices
 from ..data.sequence_format import list_sequences, read_sequence
 from ..structures import DEFAULT_CLASSES
 
@@ -33,6 +34,10 @@ class SequenceFrameDataset(Det3DDataset):
             Cyclist); labels of other classes become -1 and are dropped.
         test_mode: no GT is required (unlabelled frames are fine).
         filter_empty_gt: in training, skip frames without GT of the selected classes.
+        neighbour_offsets: frame offsets of past/future frames to attach to each sample as
+            ``neighbour_frames`` (:class:`~ctrl_plugin.data.neighbour_frames.NeighbourFrame`
+            dicts, frames outside the sequence skipped) for ``LoadNeighbourFrames``; None:
+            none (single-frame input).
         **kwargs: passed to :class:`mmdet3d.datasets.Det3DDataset` (``modality``,
             ``box_type_3d``, ``load_eval_anns``, ``backend_args``…).
 
@@ -43,8 +48,11 @@ class SequenceFrameDataset(Det3DDataset):
 
     def __init__(self, *, data_root: str, sequences: Optional[Seq[str]] = None,
                  pipeline: Optional[list] = None, metainfo: Optional[dict] = None,
-                 test_mode: bool = False, filter_empty_gt: bool = True, **kwargs) -> None:
+                 test_mode: bool = False, filter_empty_gt: bool = True,
+                 neighbour_offsets: Optional[Seq[int]] = None, **kwargs) -> None:
         self.sequence_names = list(sequences) if sequences is not None else None
+        self.neighbour_offsets = None if neighbour_offsets is None else [
+            int(o) for o in neighbour_offsets]
         kwargs.setdefault('data_prefix', dict(pts=''))
         kwargs.setdefault('modality', dict(use_lidar=True, use_camera=False))
         if not os.path.isdir(data_root):
@@ -72,6 +80,11 @@ class SequenceFrameDataset(Det3DDataset):
                             timestamp=frame.timestamp, ego2global=frame.ego2world,
                             lidar_points=dict(lidar_path=os.path.abspath(seq.point_path(i)),
                                               num_pts_feats=frame.num_pts_feats))
+                if self.neighbour_offsets is not None:
+                    info['neighbour_frames'] = [dict(NeighbourFrame(
+                        j - i, os.path.abspath(seq.point_path(j)), seq.frames[j].num_pts_feats,
+                        seq.frames[j].timestamp, seq.frames[j].ego2world)._asdict())
+                        for j in neighbour_indices(i, len(seq), self.neighbour_offsets)]
                 if frame.gt is not None:
                     instances = frame.gt.to_info()
                     # file class index → this dataset's METAINFO index, by name

@@ -17,6 +17,7 @@ from .boxes import (
                     waymo_to_lidar,
                     wrap_yaw,
 )
+from .clustering import Components, connected_components_bev, radius_pairs_bev
 from .iou import IoUParts, bev_iou, giou_3d, iou_3d, iou_parts, near_pairs
 from .points_in_boxes import (
                     PointBoxPairs,
@@ -39,7 +40,7 @@ from .transforms import (
                     yaw_pose,
 )
 
-__all__ = [
+__all__ = ['Components', 'connected_components_bev', 'radius_pairs_bev',
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',
     'lidar_to_pandaset', 'lidar_to_waymo', 'pandaset_to_lidar', 'waymo_to_lidar', 'wrap_yaw',
     'IoUParts', 'bev_iou', 'giou_3d', 'iou_3d', 'iou_parts', 'near_pairs', 'PointBoxPairs',

@@ -6,6 +6,8 @@ from .detectors import TrackRefiner
 from .heads import TrackRefineHead
 from .task_modules import ObjectCentricAssigner, TrackCentricAssigner
 from .tta import TrackTTAModel
+from .voxel_encoders import DynamicScatterVFE
 
 __all__ = ['task_modules', 'TrackSparseUNet', 'TrackDataPreprocessor', 'TrackRefiner',
-           'TrackRefineHead', 'ObjectCentricAssigner', 'TrackCentricAssigner', 'TrackTTAModel']
+           'TrackRefineHead', 'ObjectCentricAssigner', 'TrackCentricAssigner', 'TrackTTAModel',
+           'DynamicScatterVFE']

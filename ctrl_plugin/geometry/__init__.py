@@ -26,6 +26,7 @@ from .points_in_boxes import (
                     points_in_boxes_index,
                     points_in_boxes_mask,
 )
+from .roi_points import RoIPointPairs, gather_roi_points
 from .transforms import (
                     check_pose,
                     ego_to_world_boxes,
@@ -40,7 +41,8 @@ from .transforms import (
                     yaw_pose,
 )
 
-__all__ = ['Components', 'connected_components_bev', 'radius_pairs_bev',
+__all__ = ['Components', 'connected_components_bev', 'radius_pairs_bev', 'RoIPointPairs',
+           'gather_roi_points',
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',
     'lidar_to_pandaset', 'lidar_to_waymo', 'pandaset_to_lidar', 'waymo_to_lidar', 'wrap_yaw',
     'IoUParts', 'bev_iou', 'giou_3d', 'iou_3d', 'iou_parts', 'near_pairs', 'PointBoxPairs',

@@ -1,5 +1,7 @@
-"""Heads of the refiner (``MODELS``)."""
+"""Heads (``MODELS``): the refiner's, and FSD's segmentation / voting head."""
 from .track_refine_head import RoiPairs, TrackRefineHead, group_points
 from .track_temporal_context import TrackTemporalContext
+from .vote_seg_head import SegOutput, SegTargets, VoteSegHead, decode_votes, encode_votes
 
-__all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points']
+__all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points', 'SegOutput',
+           'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes']

@@ -1,4 +1,5 @@
 """Registered runner hooks (``HOOKS``)."""
+from .fsd_warmup_hook import FSDWarmupHook
 from .iteration_seed_hook import IterationSeedHook
 
-__all__ = ['IterationSeedHook']
+__all__ = ['FSDWarmupHook', 'IterationSeedHook']

@@ -1,5 +1,6 @@
-"""Backbones of the refiner (``MODELS``)."""
+"""Backbones (``MODELS``): the refiner's Sparse UNet and FSD's SIR."""
+from .sparse_instance_recognition import SIROutput, SparseInstanceRecognition
 from .track_sparse_unet import TrackSparseUNet
 from .voxelize import Voxels, voxelize
 
-__all__ = ['TrackSparseUNet', 'Voxels', 'voxelize']
+__all__ = ['SIROutput', 'SparseInstanceRecognition', 'TrackSparseUNet', 'Voxels', 'voxelize']

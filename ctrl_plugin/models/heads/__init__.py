@@ -1,7 +1,15 @@
 """Heads (``MODELS``): the refiner's, and FSD's segmentation / voting head."""
+from .sparse_cluster_head import (
+    ClusterHeadOutput,
+    ClusterTargets,
+    SparseClusterHead,
+    decode_cluster_boxes,
+    encode_cluster_boxes,
+)
 from .track_refine_head import RoiPairs, TrackRefineHead, group_points
 from .track_temporal_context import TrackTemporalContext
 from .vote_seg_head import SegOutput, SegTargets, VoteSegHead, decode_votes, encode_votes
 
 __all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points', 'SegOutput',
-           'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes']
+           'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes', 'ClusterHeadOutput',
+           'ClusterTargets', 'SparseClusterHead', 'decode_cluster_boxes', 'encode_cluster_boxes']

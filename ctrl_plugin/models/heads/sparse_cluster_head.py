@@ -1,0 +1,135 @@
+"""``SparseClusterHead``: FSD's first-stage head on cluster features (shared/FSD.md §2.8).
+
+Clusters: ``feats (K, 768)`` from SIR, ``centres (K, 3)`` (mean voted centre, metres, ego
+frame), ``batch (K,)`` sample index. A shared MLP (Linear no bias + LayerNorm + ReLU) feeds one
+task head per class, each applied to **every** cluster: centre offset (3), log size (3),
+sin/cos yaw (2), score (1). Box code (8, :func:`encode_cluster_boxes`): ``gt_xyz − centre``
+with ``gt_xyz`` the **bottom** centre of the LiDAR box ``(x, y, z_bottom, l, w, h, yaw)``,
+``log(l, w, h + 1e-6)``, ``sin yaw``, ``cos yaw``. Assignment per task ``t``: a cluster is
+positive when its centre lies inside a GT box of class ``t`` of its sample (the first such box).
+Losses per task: sigmoid focal (γ 2, α 0.25, weight 2, averaged over the clusters) and L1 on
+centre (0.5), size (0.5) and the sin/cos pair (0.2), averaged over the positives.
+"""
+from typing import Dict, List, NamedTuple, Optional, Sequence
+
+import torch
+from mmdet3d.registry import MODELS
+from mmengine.model import BaseModule
+from torch import nn
+
+from ...geometry import points_in_boxes_index
+
+
+def encode_cluster_boxes(boxes: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """``(K, 7)`` LiDAR boxes and ``(K, 3)`` cluster centres → ``(K, 8)`` codes."""
+    return torch.cat([boxes[:, :3] - centres, torch.log(boxes[:, 3:6] + 1e-6),
+                      torch.sin(boxes[:, 6:7]), torch.cos(boxes[:, 6:7])], dim=1)
+
+
+def decode_cluster_boxes(codes: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """Inverse of :func:`encode_cluster_boxes` (yaw = atan2(sin, cos))."""
+    return torch.cat([codes[:, :3] + centres, torch.exp(codes[:, 3:6]) - 1e-6,
+                      torch.atan2(codes[:, 6:7], codes[:, 7:8])], dim=1)
+
+
+def _mlp(dims: Sequence[int]) -> List[nn.Module]:
+    out = []
+    for a, b in zip(dims[:-1], dims[1:]):
+        out += [nn.Linear(a, b, bias=False), nn.LayerNorm(b), nn.ReLU(inplace=True)]
+    return out
+
+
+class ClusterHeadOutput(NamedTuple):
+    """Per cluster and task (class): ``scores (K, C)`` logits and ``codes (K, C, 8)``."""
+
+    scores: torch.Tensor
+    codes: torch.Tensor
+
+
+class ClusterTargets(NamedTuple):
+    """Per task: ``positive (K, C)`` bool and ``codes (K, C, 8)`` (zeros where negative)."""
+
+    positive: torch.Tensor
+    codes: torch.Tensor
+
+
+@MODELS.register_module()
+class SparseClusterHead(BaseModule):
+    """First-stage cluster head (see module docstring).
+
+    Args:
+        in_channels: cluster feature width (FSD 768).
+        shared_channels: shared MLP widths (FSD (1024, 1024)).
+        num_classes: task heads, one per class.
+        head_channels: hidden width of each branch (two layers; FSD 128).
+        loss_cls, loss_center, loss_size, loss_rot: loss configs (``MODELS``; default FSD's).
+    """
+
+    BRANCHES = (('center', 3), ('dim', 3), ('rot', 2), ('score', 1))
+
+    def __init__(self, *, in_channels: int = 768, shared_channels: Sequence[int] = (1024, 1024),
+                 num_classes: int = 3, head_channels: int = 128,
+                 loss_cls: Optional[dict] = None, loss_center: Optional[dict] = None,
+                 loss_size: Optional[dict] = None, loss_rot: Optional[dict] = None,
+                 init_cfg=None) -> None:
+        super().__init__(init_cfg=init_cfg)
+        self.shared = nn.Sequential(*_mlp([in_channels, *shared_channels]))
+        c = shared_channels[-1]
+        self.tasks = nn.ModuleList(nn.ModuleDict({
+            name: nn.Sequential(*_mlp([c, head_channels, head_channels]),
+                                nn.Linear(head_channels, out))
+            for name, out in self.BRANCHES}) for _ in range(num_classes))
+        self.num_classes = num_classes
+        self.loss_cls = MODELS.build(loss_cls or dict(
+            type='mmdet.FocalLoss', use_sigmoid=True, gamma=2.0, alpha=0.25, loss_weight=2.0))
+        self.loss_center = MODELS.build(loss_center or dict(type='mmdet.L1Loss', loss_weight=0.5))
+        self.loss_size = MODELS.build(loss_size or dict(type='mmdet.L1Loss', loss_weight=0.5))
+        self.loss_rot = MODELS.build(loss_rot or dict(type='mmdet.L1Loss', loss_weight=0.2))
+
+    def forward(self, feats: torch.Tensor) -> ClusterHeadOutput:
+        """Scores and box codes of every cluster for every task."""
+        x = self.shared(feats)
+        scores, codes = [], []
+        for task in self.tasks:
+            scores.append(task['score'](x)[:, 0])
+            codes.append(torch.cat([task['center'](x), task['dim'](x), task['rot'](x)], 1))
+        return ClusterHeadOutput(torch.stack(scores, 1), torch.stack(codes, 1))
+
+    def get_targets(self, centres: torch.Tensor, batch: torch.Tensor,
+                    gt_boxes: List[torch.Tensor], gt_labels: List[torch.Tensor]
+                    ) -> ClusterTargets:
+        """Positives and box codes per task (see module docstring)."""
+        k = len(centres)
+        positive = torch.zeros((k, self.num_classes), dtype=torch.bool, device=centres.device)
+        codes = centres.new_zeros((k, self.num_classes, 8))
+        for b, (boxes, labels) in enumerate(zip(gt_boxes, gt_labels)):
+            sel = torch.nonzero(batch == b).flatten()
+            for t in range(self.num_classes):
+                g = boxes[labels == t].to(centres)
+                if not len(sel) or not len(g):
+                    continue
+                hit = points_in_boxes_index(centres[sel], g)
+                inside = hit >= 0
+                rows = sel[inside]
+                positive[rows, t] = True
+                codes[rows, t] = encode_cluster_boxes(g[hit[inside]], centres[rows])
+        return ClusterTargets(positive, codes)
+
+    def loss(self, out: ClusterHeadOutput, targets: ClusterTargets) -> Dict[str, torch.Tensor]:
+        """Losses per task, suffixed ``.task{t}``."""
+        losses = {}
+        k = max(out.scores.shape[0], 1)
+        for t in range(self.num_classes):
+            pos = targets.positive[:, t]
+            label = torch.where(pos, 0, 1)  # one foreground class per task; 1 = background
+            losses[f'loss_cls.task{t}'] = self.loss_cls(out.scores[:, t:t + 1], label,
+                                                        avg_factor=k)
+            n = max(int(pos.sum()), 1)
+            pred, tgt = out.codes[pos, t], targets.codes[pos, t]
+            zero = out.codes.sum() * 0.0
+            for name, cols, loss in (('center', slice(0, 3), self.loss_center),
+                                     ('size', slice(3, 6), self.loss_size),
+                                     ('rot', slice(6, 8), self.loss_rot)):
+                losses[f'loss_{name}.task{t}'] = loss(pred[:, cols], tgt[:, cols],
+                                                      avg_factor=n) if pos.any() else zero
+        return losses

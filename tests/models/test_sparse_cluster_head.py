@@ -47,3 +47,23 @@ def test_assignment_per_task_and_losses():
     total = sum(losses.values())
     total.backward()
     assert all(p.grad is not None for p in head.parameters())
+
+
+def test_proposals_threshold_nms_cap_and_samples():
+    from ctrl_plugin.models.heads import ClusterHeadOutput
+    head = MODELS.build(dict(type='SparseClusterHead', in_channels=16, shared_channels=(32,),
+                             head_channels=8, num_classes=2))
+    centres = torch.tensor([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [20.0, 0.0, 0.0],
+                            [0.0, 0.0, 0.0]])
+    batch = torch.tensor([0, 0, 0, 1])
+    car = torch.tensor([0.0, 0.0, 0.0, 4.5, 1.9, 1.6, 0.3])
+    codes = torch.stack([encode_cluster_boxes(car[None].expand(4, 7), centres)] * 2, 1)
+    logit = torch.logit(torch.tensor([[0.9, 0.05], [0.8, 0.05], [0.05, 0.7], [0.6, 0.05]]))
+    out = ClusterHeadOutput(logit, codes)
+    train = head.get_proposals(out, centres, batch, 2)  # no NMS
+    assert train[0].labels.tolist() == [0, 0, 1] and train[1].labels.tolist() == [0]
+    test = head.get_proposals(out, centres, batch, 2, nms_thr=0.25)
+    assert test[0].scores.tolist() == [torch.tensor(0.9).item(), torch.tensor(0.7).item()]
+    torch.testing.assert_close(test[0].boxes[0], car)
+    assert len(head.get_proposals(out, centres, batch, 2, max_num=1)[0].boxes) == 2  # per task
+    assert len(head.get_proposals(out, centres, batch, 2, score_thr=0.95)[0].boxes) == 0

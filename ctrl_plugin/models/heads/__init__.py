@@ -2,6 +2,7 @@
 from .sparse_cluster_head import (
     ClusterHeadOutput,
     ClusterTargets,
+    Proposals,
     SparseClusterHead,
     decode_cluster_boxes,
     encode_cluster_boxes,
@@ -12,4 +13,5 @@ from .vote_seg_head import SegOutput, SegTargets, VoteSegHead, decode_votes, enc
 
 __all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points', 'SegOutput',
            'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes', 'ClusterHeadOutput',
-           'ClusterTargets', 'SparseClusterHead', 'decode_cluster_boxes', 'encode_cluster_boxes']
+           'ClusterTargets', 'Proposals', 'SparseClusterHead', 'decode_cluster_boxes',
+           'encode_cluster_boxes']

@@ -46,6 +46,14 @@ class ClusterHeadOutput(NamedTuple):
     codes: torch.Tensor
 
 
+class Proposals(NamedTuple):
+    """One sample's proposals: ``boxes (M, 7)`` LiDAR, ``scores (M,)``, ``labels (M,)``."""
+
+    boxes: torch.Tensor
+    scores: torch.Tensor
+    labels: torch.Tensor
+
+
 class ClusterTargets(NamedTuple):
     """Per task: ``positive (K, C)`` bool and ``codes (K, C, 8)`` (zeros where negative)."""
 
@@ -133,3 +141,38 @@ class SparseClusterHead(BaseModule):
                 losses[f'loss_{name}.task{t}'] = loss(pred[:, cols], tgt[:, cols],
                                                       avg_factor=n) if pos.any() else zero
         return losses
+
+    def get_proposals(self, out: ClusterHeadOutput, centres: torch.Tensor, batch: torch.Tensor,
+                      num_samples: int, score_thr: float = 0.1, nms_thr: Optional[float] = None,
+                      max_num: int = 500) -> List[Proposals]:
+        """Per sample and task: sigmoid score > ``score_thr``, decode, rotated BEV NMS at
+        ``nms_thr`` (None: none — FSD in training; 0.25 at test; ``mmcv.ops.nms_rotated``, CPU
+        and CUDA), the ``max_num`` best; tasks concatenated with their class as label."""
+        from mmcv.ops import nms_rotated
+        result = []
+        for b in range(num_samples):
+            sel = torch.nonzero(batch == b).flatten()
+            boxes, scores, labels = [], [], []
+            for t in range(self.num_classes):
+                s = out.scores[sel, t].sigmoid()
+                keep = s > score_thr
+                if not keep.any():
+                    continue
+                box = decode_cluster_boxes(out.codes[sel[keep], t], centres[sel[keep]])
+                s = s[keep]
+                if nms_thr is not None:
+                    _, idx = nms_rotated(box[:, [0, 1, 3, 4, 6]].contiguous(), s.contiguous(),
+                                         float(nms_thr))
+                else:
+                    idx = torch.argsort(s, descending=True)
+                idx = idx[:max_num]
+                boxes.append(box[idx])
+                scores.append(s[idx])
+                labels.append(torch.full((len(idx),), t, dtype=torch.int64, device=s.device))
+            if boxes:
+                result.append(Proposals(torch.cat(boxes), torch.cat(scores), torch.cat(labels)))
+            else:
+                result.append(Proposals(centres.new_zeros((0, 7)), centres.new_zeros(0),
+                                        torch.zeros(0, dtype=torch.int64, device=centres.device)))
+        return result
+

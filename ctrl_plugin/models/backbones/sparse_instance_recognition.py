@@ -35,19 +35,25 @@ class SIROutput(NamedTuple):
     point_feats: torch.Tensor
 
 
-class _SIRBlock(nn.Module):
-    def __init__(self, in_channels: int, channels: int) -> None:
+class SIRBlock(nn.Module):
+    """One SIR block: ``gate_channels`` → 16 → 32 → ``in_channels`` relative-position gate,
+    then two Linear → LN → GELU layers with per-group max (shared by SIR and FSD's RoI head,
+    whose gate reads the 13 RoI geometry channels)."""
+
+    def __init__(self, in_channels: int, channels: int, gate_channels: int = 3) -> None:
         super().__init__()
-        self.rel_mlp = _mlp([3, 16, 32, in_channels])
+        self.rel_mlp = _mlp([gate_channels, 16, 32, in_channels])
         self.first = _mlp([in_channels, channels])
         self.second = _mlp([2 * channels, channels])
 
-    def forward(self, x, f_cluster, cluster, k):
-        x = x * self.rel_mlp(f_cluster / 10.0)
+    def forward(self, x: torch.Tensor, rel: torch.Tensor, group: torch.Tensor, k: int):
+        """``x (N, in)`` gated by MLP(``rel`` / 10), grouped by ``group (N,)`` into ``k``;
+        returns ``(pooled (k, 2·channels), point features (N, channels))``."""
+        x = x * self.rel_mlp(rel / 10.0)
         h1 = self.first(x)
-        p1 = segment_max(h1, cluster, k)
-        h2 = self.second(torch.cat([h1, p1[cluster]], dim=1))
-        p2 = segment_max(h2, cluster, k)
+        p1 = segment_max(h1, group, k)
+        h2 = self.second(torch.cat([h1, p1[group]], dim=1))
+        p2 = segment_max(h2, group, k)
         return torch.cat([p1, p2], dim=1), h2
 
 
@@ -71,7 +77,7 @@ class SparseInstanceRecognition(BaseModule):
             if c != point_channels + channels:
                 raise ValueError(f'in_channels[{k}] = {c}: blocks after the first take '
                                  f'point_channels + channels = {point_channels + channels}')
-        self.blocks = nn.ModuleList(_SIRBlock(c, channels) for c in in_channels)
+        self.blocks = nn.ModuleList(SIRBlock(c, channels) for c in in_channels)
         self.point_channels = point_channels
         self.register_buffer('xyz_normalizer', torch.tensor(xyz_normalizer), persistent=False)
 

@@ -1,4 +1,10 @@
 """Heads (``MODELS``): the refiner's, and FSD's segmentation / voting head."""
+from .group_correction_head import (
+    GroupCorrectionHead,
+    RoIHeadOutput,
+    decode_roi_deltas,
+    encode_roi_deltas,
+)
 from .sparse_cluster_head import (
     ClusterHeadOutput,
     ClusterTargets,
@@ -14,4 +20,5 @@ from .vote_seg_head import SegOutput, SegTargets, VoteSegHead, decode_votes, enc
 __all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points', 'SegOutput',
            'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes', 'ClusterHeadOutput',
            'ClusterTargets', 'Proposals', 'SparseClusterHead', 'decode_cluster_boxes',
-           'encode_cluster_boxes']
+           'encode_cluster_boxes', 'GroupCorrectionHead', 'RoIHeadOutput', 'decode_roi_deltas',
+           'encode_roi_deltas']

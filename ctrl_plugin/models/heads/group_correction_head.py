@@ -1,0 +1,129 @@
+"""``GroupCorrectionHead``: FSD's second stage (shared/FSD.md §2.9) — the network on the points
+gathered in each enlarged RoI (:func:`~ctrl_plugin.geometry.gather_roi_points`) and the RoI box
+coder; plain torch, CPU and CUDA.
+
+RoIs are LiDAR boxes ``(x, y, z_bottom, l, w, h, yaw)`` (ego frame, metres, radians). Per
+(point, RoI) pair the 13 geometry channels are the point's RoI-frame coordinates, its distances
+to the six faces, the margin flag and the point minus the RoI's bottom centre (ego axes). Six
+SIR blocks grouped by RoI (gate on geometry / 10; block input = [xyz / (20, 20, 4), other point
+channels, previous features (the 195 RoI-stage point features first), geometry / 10]) give a
+1536-d RoI feature (the 12 pooled vectors); ``cls`` and ``reg`` MLPs (Linear no bias + LN +
+GELU + Dropout 0.1, last Linear with bias) give a score logit and 7 box deltas. RoIs without
+points get zeros and ``non_empty`` False.
+
+Box deltas (:func:`encode_roi_deltas`, mmdet3d's ``DeltaXYZWLHRBBoxCoder`` in the RoI's
+canonical frame): the GT's bottom centre is moved into the RoI frame (minus the RoI bottom
+centre, rotated by −yaw), the heading difference folded into (−π/2, π/2] (a π flip of the GT),
+then ``(dx/diag, dy/diag, Δz_centre/h_roi, log l/l_roi, log w/w_roi, log h/h_roi, Δyaw)`` with
+``diag = √(l_roi² + w_roi²)``.
+"""
+import math
+from typing import NamedTuple, Sequence
+
+import torch
+from mmdet3d.registry import MODELS
+from mmengine.model import BaseModule
+from torch import nn
+
+from ...geometry.roi_points import RoIPointPairs
+from ..backbones.sparse_instance_recognition import SIRBlock
+
+
+def _to_roi_frame(xyz: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
+    d = xyz - rois[:, :3]
+    c, s = torch.cos(rois[:, 6]), torch.sin(rois[:, 6])
+    return torch.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c, d[:, 2]], 1)
+
+
+def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
+    """``(R, 7)`` GT boxes against their ``(R, 7)`` RoIs → ``(R, 7)`` deltas."""
+    dyaw = gt[:, 6] - rois[:, 6]
+    dyaw = torch.remainder(dyaw + math.pi, 2 * math.pi) - math.pi  # (−π, π]
+    flip = dyaw.abs() > math.pi / 2
+    dyaw = torch.where(flip, dyaw - torch.sign(dyaw) * math.pi, dyaw)
+    local = _to_roi_frame(gt[:, :3], rois)
+    diag = torch.hypot(rois[:, 3], rois[:, 4])
+    z = (local[:, 2] + gt[:, 5] / 2 - rois[:, 5] / 2) / rois[:, 5]
+    return torch.stack([local[:, 0] / diag, local[:, 1] / diag, z,
+                        torch.log(gt[:, 3] / rois[:, 3]), torch.log(gt[:, 4] / rois[:, 4]),
+                        torch.log(gt[:, 5] / rois[:, 5]), dyaw], 1)
+
+
+def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
+    """Inverse of :func:`encode_roi_deltas` (the heading as RoI yaw + Δyaw)."""
+    diag = torch.hypot(rois[:, 3], rois[:, 4])
+    size = rois[:, 3:6] * torch.exp(deltas[:, 3:6])
+    lx, ly = deltas[:, 0] * diag, deltas[:, 1] * diag
+    lz = deltas[:, 2] * rois[:, 5] + rois[:, 5] / 2 - size[:, 2] / 2
+    c, s = torch.cos(rois[:, 6]), torch.sin(rois[:, 6])
+    xyz = torch.stack([rois[:, 0] + lx * c - ly * s, rois[:, 1] + lx * s + ly * c,
+                       rois[:, 2] + lz], 1)
+    return torch.cat([xyz, size, (rois[:, 6] + deltas[:, 6])[:, None]], 1)
+
+
+def roi_geometry(xyz: torch.Tensor, rois: torch.Tensor, pairs: RoIPointPairs) -> torch.Tensor:
+    """``(K, 13)`` head geometry of the pairs: local xyz, six face distances, margin flag,
+    point minus the RoI bottom centre."""
+    g = pairs.geometry
+    rel = xyz[pairs.point_idx] - rois[pairs.roi_idx, :3]
+    return torch.cat([g[:, 3:6], g[:, 6:12], g[:, 12:13], rel], 1)
+
+
+class RoIHeadOutput(NamedTuple):
+    """``cls (R,)`` logits, ``reg (R, 7)`` deltas, ``non_empty (R,)`` bool."""
+
+    cls: torch.Tensor
+    reg: torch.Tensor
+    non_empty: torch.Tensor
+
+
+def _mlp_head(c: int, hidden: Sequence[int], out: int, dropout: float) -> nn.Sequential:
+    layers = []
+    for h in hidden:
+        layers += [nn.Linear(c, h, bias=False), nn.LayerNorm(h), nn.GELU(), nn.Dropout(dropout)]
+        c = h
+    return nn.Sequential(*layers, nn.Linear(c, out))
+
+
+@MODELS.register_module()
+class GroupCorrectionHead(BaseModule):
+    """FSD's RoI head network (see module docstring).
+
+    Args:
+        point_channels: raw point channels (xyz first; FSD 5).
+        feat_channels: RoI-stage point features (FSD 195 = SIR 128 + seg 67).
+        channels: block width (FSD 128); blocks: number of SIR blocks (FSD 6).
+        hidden: cls / reg MLP widths (FSD (512, 512)); dropout: their dropout (FSD 0.1).
+        xyz_normalizer: divisors of x, y, z in the block input (FSD (20, 20, 4)).
+    """
+
+    def __init__(self, *, point_channels: int = 5, feat_channels: int = 195,
+                 channels: int = 128, blocks: int = 6, hidden: Sequence[int] = (512, 512),
+                 dropout: float = 0.1, xyz_normalizer: Sequence[float] = (20.0, 20.0, 4.0),
+                 init_cfg=None) -> None:
+        super().__init__(init_cfg=init_cfg)
+        widths = [point_channels + feat_channels + 13] + [point_channels + channels + 13] * (
+            blocks - 1)
+        self.blocks = nn.ModuleList(SIRBlock(c, channels, gate_channels=13) for c in widths)
+        roi = 2 * channels * blocks
+        self.cls = _mlp_head(roi, hidden, 1, dropout)
+        self.reg = _mlp_head(roi, hidden, 7, dropout)
+        self.register_buffer('xyz_normalizer', torch.tensor(xyz_normalizer), persistent=False)
+
+    def forward(self, points: torch.Tensor, feats: torch.Tensor, rois: torch.Tensor,
+                pairs: RoIPointPairs) -> RoIHeadOutput:
+        """Score and deltas of every RoI from its gathered points."""
+        r = len(rois)
+        geo = roi_geometry(points[:, :3], rois, pairs) / 10.0
+        p = points[pairs.point_idx]
+        base = torch.cat([p[:, :3] / self.xyz_normalizer.to(p), p[:, 3:]], 1)
+        prev, pooled = feats[pairs.point_idx], []
+        for block in self.blocks:
+            cf, prev = block(torch.cat([base, prev, geo], 1), geo * 10.0, pairs.roi_idx, r)
+            pooled.append(cf)
+        roi_feat = torch.cat(pooled, 1)
+        non_empty = torch.zeros(r, dtype=torch.bool, device=rois.device)
+        non_empty[pairs.roi_idx] = True
+        cls = self.cls(roi_feat)[:, 0] * non_empty
+        reg = self.reg(roi_feat) * non_empty[:, None]
+        return RoIHeadOutput(cls, reg, non_empty)

@@ -1,0 +1,45 @@
+"""GroupCorrectionHead (FSD's second stage) through the registry: FSD's parameter count, the
+RoI delta coder (round trip for several yaws, the π fold), forward on gathered points with an
+empty RoI."""
+import math
+
+import torch
+from mmdet3d.registry import MODELS
+
+from ctrl_plugin.geometry import gather_roi_points
+from ctrl_plugin.models.heads import decode_roi_deltas, encode_roi_deltas
+
+
+def test_parameter_count_of_fsd():
+    head = MODELS.build(dict(type='GroupCorrectionHead'))
+    assert sum(p.numel() for p in head.parameters()) == 2462694  # shared/FSD.md: 2,462,694
+
+
+def test_delta_round_trip_and_heading_fold():
+    rois = torch.tensor([[1.0, 2.0, -0.4, 4.0, 1.8, 1.5, y] for y in (0.0, 0.6, -2.8, 3.0)])
+    gt = rois.clone()
+    gt[:, :3] += torch.tensor([0.3, -0.2, 0.1])
+    gt[:, 3:6] *= torch.tensor([1.1, 0.9, 1.05])
+    gt[:, 6] += 0.2
+    d = encode_roi_deltas(gt, rois)
+    torch.testing.assert_close(decode_roi_deltas(d, rois), gt)
+    # a GT heading opposite to the RoI's is folded: Δyaw small, the same box up to a π turn
+    flipped = gt.clone()
+    flipped[:, 6] += math.pi
+    df = encode_roi_deltas(flipped, rois)
+    assert (df[:, 6].abs() <= math.pi / 2 + 1e-6).all()
+    torch.testing.assert_close(decode_roi_deltas(df, rois)[:, :6], gt[:, :6])
+
+
+def test_forward_on_gathered_points_masks_empty_rois():
+    torch.manual_seed(0)
+    head = MODELS.build(dict(type='GroupCorrectionHead')).eval()
+    pts = torch.cat([torch.randn(200, 3) * torch.tensor([1.5, 0.7, 0.5]) + torch.tensor(
+        [0, 0, 0.8]), torch.rand(200, 2)], 1)
+    rois = torch.tensor([[0.0, 0.0, 0.0, 4.5, 1.9, 1.6, 0.2], [40.0, 0, 0, 4.5, 1.9, 1.6, 0]])
+    pairs = gather_roi_points(pts[:, :3], torch.zeros(200, dtype=torch.int64), rois,
+                              torch.zeros(2, dtype=torch.int64))
+    out = head(pts, torch.randn(200, 195), rois, pairs)
+    assert out.non_empty.tolist() == [True, False]
+    assert out.cls.shape == (2,) and out.reg.shape == (2, 7)
+    assert out.cls[1] == 0 and (out.reg[1] == 0).all()

@@ -8,6 +8,7 @@ docstring) and returns the same kind. Box layout everywhere: mmdet3d 1.x LiDAR
 from .boxes import (
                     bev_corners,
                     bottom_to_center,
+                    box_corners_3d,
                     box_volume,
                     center_to_bottom,
                     expand_boxes,
@@ -41,8 +42,8 @@ from .transforms import (
                     yaw_pose,
 )
 
-__all__ = ['Components', 'connected_components_bev', 'radius_pairs_bev', 'RoIPointPairs',
-           'gather_roi_points',
+__all__ = ['box_corners_3d', 'Components', 'connected_components_bev', 'radius_pairs_bev',
+           'RoIPointPairs', 'gather_roi_points',
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',
     'lidar_to_pandaset', 'lidar_to_waymo', 'pandaset_to_lidar', 'waymo_to_lidar', 'wrap_yaw',
     'IoUParts', 'bev_iou', 'giou_3d', 'iou_3d', 'iou_parts', 'near_pairs', 'PointBoxPairs',

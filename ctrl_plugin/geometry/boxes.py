@@ -137,6 +137,18 @@ def bev_corners(boxes: Array) -> Array:
     return stack(corners, boxes, axis=1)
 
 
+def box_corners_3d(boxes: Array) -> Array:
+    """``(N, 8, 3)`` corners of LiDAR boxes ``(N, 7)``: the four :func:`bev_corners` at the
+    bottom (``z_bottom``), then the same four at the top (``z_bottom + h``), metres."""
+    bev = bev_corners(boxes)
+    lib = _lib(boxes)
+    z0 = boxes[:, 2][:, None] + 0 * bev[..., 0]
+    z1 = z0 + boxes[:, 5][:, None]
+    bottom = stack([bev[..., 0], bev[..., 1], z0], boxes, axis=2)
+    top = stack([bev[..., 0], bev[..., 1], z1], boxes, axis=2)
+    return np.concatenate([bottom, top], 1) if lib is np else lib.cat([bottom, top], 1)
+
+
 def box_volume(boxes: Array) -> Array:
     """Volume ``l · w · h`` of ``(..., 7)`` boxes, cubic metres."""
     check_boxes(boxes)

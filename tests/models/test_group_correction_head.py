@@ -43,3 +43,19 @@ def test_forward_on_gathered_points_masks_empty_rois():
     assert out.non_empty.tolist() == [True, False]
     assert out.cls.shape == (2,) and out.reg.shape == (2, 7)
     assert out.cls[1] == 0 and (out.reg[1] == 0).all()
+
+
+def test_corner_loss():
+    from ctrl_plugin.geometry import box_corners_3d
+    from ctrl_plugin.models.heads import corner_loss
+    gt = torch.tensor([[1.0, 2.0, -0.5, 4.0, 2.0, 1.5, 0.4]] * 4)
+    pred = gt.clone()
+    pred[1, 6] += math.pi          # the flipped box: no loss
+    pred[2, 0] += 0.5              # every corner 0.5 m off: Huber 0.5 * 0.25
+    pred[3, :2] += 3.0 * torch.tensor([-math.sin(0.4), math.cos(0.4)])  # 3 m sideways: 3 - 0.5
+    loss = corner_loss(pred, gt)
+    torch.testing.assert_close(loss, torch.tensor([0.0, 0.0, 0.125, 2.5]), atol=1e-5,
+                               rtol=0)
+    c = box_corners_3d(gt[:1])
+    assert c.shape == (1, 8, 3)
+    torch.testing.assert_close(c[0, 4:, 2] - c[0, :4, 2], torch.full((4,), 1.5))

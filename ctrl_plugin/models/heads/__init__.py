@@ -2,6 +2,7 @@
 from .group_correction_head import (
     GroupCorrectionHead,
     RoIHeadOutput,
+    corner_loss,
     decode_roi_deltas,
     encode_roi_deltas,
 )
@@ -20,5 +21,5 @@ from .vote_seg_head import SegOutput, SegTargets, VoteSegHead, decode_votes, enc
 __all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points', 'SegOutput',
            'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes', 'ClusterHeadOutput',
            'ClusterTargets', 'Proposals', 'SparseClusterHead', 'decode_cluster_boxes',
-           'encode_cluster_boxes', 'GroupCorrectionHead', 'RoIHeadOutput', 'decode_roi_deltas',
-           'encode_roi_deltas']
+           'encode_cluster_boxes', 'GroupCorrectionHead', 'RoIHeadOutput', 'corner_loss',
+           'decode_roi_deltas', 'encode_roi_deltas']

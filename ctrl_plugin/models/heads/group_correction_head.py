@@ -25,6 +25,7 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
+from ...geometry import box_corners_3d
 from ...geometry.roi_points import RoIPointPairs
 from ..backbones.sparse_instance_recognition import SIRBlock
 
@@ -59,6 +60,19 @@ def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
     xyz = torch.stack([rois[:, 0] + lx * c - ly * s, rois[:, 1] + lx * s + ly * c,
                        rois[:, 2] + lz], 1)
     return torch.cat([xyz, size, (rois[:, 6] + deltas[:, 6])[:, None]], 1)
+
+
+def corner_loss(pred: torch.Tensor, gt: torch.Tensor, delta: float = 1.0) -> torch.Tensor:
+    """``(N,)`` FSD's corner loss (vehicle positives): per box the mean over the 8 corners of
+    the Huber loss (``delta`` metres) of the distance between the predicted and GT corners, the
+    GT taken as it is or turned by π, whichever is closer per corner."""
+    flipped = gt.clone()
+    flipped[:, 6] = flipped[:, 6] + math.pi
+    pc = box_corners_3d(pred)
+    d = torch.minimum((pc - box_corners_3d(gt)).norm(dim=2),
+                      (pc - box_corners_3d(flipped)).norm(dim=2))
+    huber = torch.where(d < delta, 0.5 * d * d, delta * (d - 0.5 * delta))
+    return huber.mean(dim=1)
 
 
 def roi_geometry(xyz: torch.Tensor, rois: torch.Tensor, pairs: RoIPointPairs) -> torch.Tensor:

@@ -50,9 +50,9 @@ def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
     from ctrl_plugin.data import read_sequence
-    from ctrl_plugin.postprocess import crop_track_points, gt_base_boxes
+    from ctrl_plugin.postprocess import gt_base_boxes
     from ctrl_plugin.structures import TrackSet
-    from ctrl_plugin.visualization.shapes import ShapePanel, plot_track_shapes, stack_shapes
+    from ctrl_plugin.visualization.shapes import plot_track_shapes, track_shape_panels
     seq = read_sequence(os.path.join(args.seq_root, args.sequence))
     before = TrackSet.load(os.path.join(args.before, f'{args.sequence}.npz'))
     after = {t.track_id: t for t in TrackSet.load(os.path.join(args.after,
@@ -64,22 +64,10 @@ def main(argv=None) -> int:
     if not chosen:
         raise SystemExit(f'{args.sequence}: no track of label {args.label} in both TrackSets '
                          'that matches a GT object')
-    from ctrl_plugin.structures import Track
-    panels = []          # (row, title, track renamed to be unique in one TrackSet)
-    for r, t in enumerate(chosen):
-        g = gt_track(seq, matched[t.track_id].gt_track_id, t.frame_idx)
-        for title, track in ((f'track {t.track_id}: before TCO', t),
-                             ('after TCO', after[t.track_id]), ('GT boxes', g)):
-            panels.append((r, title, Track(f'{len(panels)}', track.label, track.frame_idx,
-                                           track.boxes_world, track.scores, track.source,
-                                           validate=False)))
-    # every panel's crops from one pass over the point files
-    crops = crop_track_points(TrackSet(before.sequence_name, [p[2] for p in panels],
-                                       before.num_frames), seq, height_margin=1.0)
-    rows = [[] for _ in chosen]
-    for r, title, track in panels:
-        rows[r].append(ShapePanel(title, stack_shapes(crops[track.track_id].points),
-                                  np.median(track.boxes_world[:, 3:6], axis=0)))
+    rows = track_shape_panels(seq, [[(f'track {t.track_id}: before TCO', t),
+                                     ('after TCO', after[t.track_id]),
+                                     ('GT boxes', gt_track(seq, matched[t.track_id].gt_track_id,
+                                                           t.frame_idx))] for t in chosen])
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     plot_track_shapes(args.out, rows, title=f'{args.sequence}: stacked shapes in box coordinates')
     print(f'wrote {args.out} ({len(rows)} tracks)')

@@ -9,11 +9,21 @@ import os
 import time
 from typing import Dict, List
 
+import mmengine
+
 from ..data import read_sequence
 from ..structures import TrackSet
 from ..utils.io import atomic_write
 from . import autolabel_stages as stages
 from . import exports
+from .autolabel_records import (
+    StageSummary,
+    counts_of,
+    recorded_counts,
+    tally,
+    up_to_date,
+    write_key,
+)
 
 
 def refined_path(labeler, out_dir: str, name: str) -> str:
@@ -23,18 +33,16 @@ def refined_path(labeler, out_dir: str, name: str) -> str:
 
 
 def refine(labeler, seq_root: str, out_dir: str, names: List[str], keys: Dict[str, dict],
-           resume: bool):
+           resume: bool) -> StageSummary:
     """Run the refiner checkpoint over the track databases of the sequences not yet refined
     (all ranks: mmengine's test loop shards them); returns the stage's summary."""
-    from .autolabeler import StageSummary, read_key, up_to_date, write_key
     summ = StageSummary('refine')
     ref = labeler.settings['refiner']
     if ref is None:
         return summ
-    from mmengine.dist import get_dist_info
-    from mmengine.runner import Runner
+    from mmengine.dist import barrier, get_dist_info
 
-    from .config import enable_tta, load_config
+    from .config import enable_tta, load_config, run_test_loop
     folder = os.path.join(out_dir, 'refined')
     pending = [n for n in names if not (resume and up_to_date(
         refined_path(labeler, out_dir, n), keys[n]['refine']))]
@@ -42,16 +50,14 @@ def refine(labeler, seq_root: str, out_dir: str, names: List[str], keys: Dict[st
     if pending:
         start = time.perf_counter()
         manifest = os.path.join(out_dir, 'trackdata', 'autolabel_manifest.json')
-        rank, _ = get_dist_info()
+        rank, world = get_dist_info()
         if rank == 0:
-            entries = [dict(name=n, file=n + '.npz', tracks=(read_key(os.path.join(
-                out_dir, 'trackdata', n + '.npz')) or {}).get('counts', {}).get('tracks', 0))
-                for n in pending]
+            entries = [dict(name=n, file=n + '.npz', tracks=recorded_counts(os.path.join(
+                out_dir, 'trackdata', n + '.npz')).get('tracks', 0)) for n in pending]
             with atomic_write(manifest, 'w') as fh:
                 json.dump(dict(split='autolabel', sequences=entries,
                                meta=dict(seq_root=os.path.abspath(seq_root))), fh, indent=1)
-        if get_dist_info()[1] > 1:
-            from mmengine.dist import barrier
+        if world > 1:
             barrier()
         cfg = load_config(ref['config'], work_dir=os.path.join(out_dir, 'work'),
                           cfg_options=ref.get('cfg_options'), launcher=labeler.launcher)
@@ -59,27 +65,19 @@ def refine(labeler, seq_root: str, out_dir: str, names: List[str], keys: Dict[st
         cfg.test_evaluator = dict(type='TrackRefineMetric', seq_root=seq_root,
                                   sequences=pending, write_only=True, with_mot=False,
                                   out_dir=folder)
-        for key in ('train_dataloader', 'train_cfg', 'optim_wrapper', 'param_scheduler',
-                    'val_dataloader', 'val_cfg', 'val_evaluator'):  # only the test loop runs
-            cfg[key] = None
         if ref.get('tta'):
             enable_tta(cfg)
-        cfg.load_from = None
-        runner = Runner.from_cfg(cfg)
-        runner.load_checkpoint(ref['checkpoint'], strict=True)
-        runner.test()
+        run_test_loop(cfg, ref['checkpoint'])
         summ.seconds = time.perf_counter() - start
         if rank == 0:
             for n in pending:
                 path = refined_path(labeler, out_dir, n)
-                ts = TrackSet.load(path)
-                write_key(path, keys[n]['refine'], counts=dict(tracks=len(ts), boxes=sum(
-                    len(t) for t in ts)))
+                write_key(path, keys[n]['refine'], counts_of(TrackSet.load(path)))
         summ.run = len(pending)
     for n in names:
-        rec = read_key(refined_path(labeler, out_dir, n)) or {}
-        summ.tracks += rec.get('counts', {}).get('tracks', 0)
-        summ.boxes += rec.get('counts', {}).get('boxes', 0)
+        counts = recorded_counts(refined_path(labeler, out_dir, n))
+        summ.tracks += counts.get('tracks', 0)
+        summ.boxes += counts.get('boxes', 0)
     return summ
 
 
@@ -89,8 +87,6 @@ def finish_job(job) -> dict:
     import torch
     torch.set_num_threads(1)
     import ctrl_plugin  # noqa: F401
-
-    from .autolabeler import read_key, up_to_date, write_key
     seq_dir, in_path, out_dir, steps, keys, resume, strict = job
     out = {}
     try:
@@ -98,26 +94,26 @@ def finish_job(job) -> dict:
         final = os.path.join(out_dir, 'final', seq.name + '.npz')
         ts = None
         if resume and up_to_date(final, keys['postprocess']):
-            out['postprocess'] = (False, 0.0, read_key(final).get('counts', {}))
+            out['postprocess'] = (False, 0.0, recorded_counts(final))
         else:
             start = time.perf_counter()
             ts = stages.postprocess(seq, TrackSet.load(in_path), steps)
             os.makedirs(os.path.dirname(final), exist_ok=True)
             ts.save(final)
-            counts = dict(tracks=len(ts), boxes=sum(len(t) for t in ts))
-            write_key(final, keys['postprocess'], counts=counts)
+            counts = counts_of(ts)
+            write_key(final, keys['postprocess'], counts)
             out['postprocess'] = (True, time.perf_counter() - start, counts)
         samples = os.path.join(out_dir, 'det3d_samples', seq.name + '.pkl')
         if resume and up_to_date(samples, keys['export']):
-            out['export'] = (False, 0.0, read_key(samples).get('counts', {}))
+            out['export'] = (False, 0.0, recorded_counts(samples))
         else:
             start = time.perf_counter()
             ts = ts or TrackSet.load(final)
             exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'))
             os.makedirs(os.path.dirname(samples), exist_ok=True)
             exports.write_det3d_samples(samples, seq, ts)
-            counts = dict(tracks=len(ts), boxes=sum(len(t) for t in ts))
-            write_key(samples, keys['export'], counts=counts)
+            counts = counts_of(ts)
+            write_key(samples, keys['export'], counts)
             out['export'] = (True, time.perf_counter() - start, counts)
     except (ValueError, FileNotFoundError, OSError) as err:
         if strict:
@@ -132,24 +128,11 @@ def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], key
     from mmengine.dist import get_dist_info
 
     from ..utils.processes import run_jobs
-    from .autolabeler import StageSummary
     jobs = [(os.path.join(seq_root, n), refined_path(labeler, out_dir, n), out_dir,
              labeler.settings['postprocess'], keys[n], resume, strict) for n in names]
     print(f'[autolabel] post-processing and exports of {len(jobs)} sequence(s)')
     outcomes = dict(zip(names, run_jobs(finish_job, jobs, labeler.workers)))
-    for stage in ('postprocess', 'export'):
-        result.stages[stage] = StageSummary(stage)
-    for n, res in outcomes.items():
-        if 'error' in res:
-            result.errors[n] = res['error']
-            continue
-        for stage, (ran, sec, counts) in res.items():
-            s = result.stages[stage]
-            s.run, s.kept, s.seconds = s.run + int(ran), s.kept + int(not ran), s.seconds + sec
-            s.boxes += counts.get('boxes', 0)
-            s.tracks += counts.get('tracks', 0)
-    for stage in ('postprocess', 'export'):
-        print(result.stages[stage].line())
+    tally(outcomes, ('postprocess', 'export'), result)
     rank, world = get_dist_info()
     if world > 1:  # rank 0 merges every rank's errors
         with atomic_write(os.path.join(out_dir, f'errors.rank{rank}.json'), 'w') as fh:
@@ -165,7 +148,6 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     finals = [TrackSet.load(os.path.join(out_dir, 'final', s.name + '.npz')) for s in seqs]
     infos = []
     for s in seqs:
-        import mmengine
         infos += mmengine.load(os.path.join(out_dir, 'labels', s.name, 'sequence.pkl'))[
             'data_list']
     classes = seqs[0].classes if seqs else ('Car', 'Pedestrian', 'Cyclist')

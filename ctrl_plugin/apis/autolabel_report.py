@@ -67,9 +67,9 @@ def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int
     """BEV pictures (before / after) of ``frames`` frames and one shapes picture."""
     from ..geometry import world_to_ego_boxes
     from ..visualization import plot_bev
-    before = TrackSet.load(os.path.join(out_dir, folder, seq.name + '.npz')).by_frame()
+    before_ts = TrackSet.load(os.path.join(out_dir, folder, seq.name + '.npz'))
     after_ts = TrackSet.load(os.path.join(out_dir, 'final', seq.name + '.npz'))
-    after = after_ts.by_frame()
+    before, after = before_ts.by_frame(), after_ts.by_frame()
     blocks = []
     picks = np.unique(np.linspace(0, len(seq) - 1, frames + 2)[1:-1].round().astype(int)) \
         if len(seq) else []
@@ -86,36 +86,23 @@ def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int
                      pred_boxes=boxes, pred_ids=None if ft is None else ft.track_ids)
             blocks.append(('img', path, f'{seq.name}, frame {f}, {tag} (dashed: tracks '
                            'coloured by id; solid: GT when present; ego frame, metres)'))
-    shape = _shapes_picture(seq, out_dir, folder, after_ts, shapes)
+    shape = _shapes_picture(seq, out_dir, before_ts, after_ts, shapes)
     if shape:
         blocks.append(('img', shape, f'{seq.name}: stacked points of its {shapes} longest '
                        'vehicle tracks in box coordinates, before and after'))
     return blocks
 
 
-def _shapes_picture(seq: Sequence, out_dir: str, folder: str, after: TrackSet, count: int):
-    from ..postprocess import crop_track_points
-    from ..structures import Track
-    from ..visualization.shapes import ShapePanel, plot_track_shapes, stack_shapes
-    before = {t.track_id: t for t in TrackSet.load(os.path.join(out_dir, folder,
-                                                                seq.name + '.npz'))}
+def _shapes_picture(seq: Sequence, out_dir: str, before_ts: TrackSet, after: TrackSet,
+                    count: int):
+    from ..visualization.shapes import plot_track_shapes, track_shape_panels
+    before = {t.track_id: t for t in before_ts}
     chosen = sorted((t for t in after if t.label == 0 and t.track_id in before), key=len,
                     reverse=True)[:count]
     if not chosen:
         return None
-    panels = []
-    for r, t in enumerate(chosen):
-        for title, track in ((f'track {t.track_id}: proposals', before[t.track_id]),
-                             ('labels', t)):
-            panels.append((r, title, Track(f'{len(panels)}', track.label, track.frame_idx,
-                                           track.boxes_world, track.scores, track.source,
-                                           validate=False)))
-    crops = crop_track_points(TrackSet(seq.name, [p[2] for p in panels], len(seq)), seq,
-                              height_margin=1.0)
-    rows = [[] for _ in chosen]
-    for r, title, track in panels:
-        rows[r].append(ShapePanel(title, stack_shapes(crops[track.track_id].points),
-                                  np.median(track.boxes_world[:, 3:6], axis=0)))
+    rows = track_shape_panels(seq, [[(f'track {t.track_id}: proposals', before[t.track_id]),
+                                     ('labels', t)] for t in chosen])
     path = os.path.join(out_dir, 'report', f'{seq.name}_shapes.png')
     return plot_track_shapes(path, rows, title=f'{seq.name}: stacked shapes')
 

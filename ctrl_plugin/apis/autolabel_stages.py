@@ -15,36 +15,20 @@ postprocess    :class:`TrackSet` (empty-box removal, TCO, … in order)
 =============  =========================================================================
 
 The refine stage runs the refiner checkpoint in mmengine's test loop over many sequences at
-once (:mod:`.autolabeler`). :func:`stage_key` chains what an output depends on, so a rerun
-can tell a finished, current output from a stale one.
+once (:mod:`.autolabel_finish`), and so do the ``results`` / ``mmdet3d`` detector sources
+(:mod:`.autolabel_detector`).
 """
-import hashlib
-import json
 import os
 import pickle
-from typing import Dict, List, Optional
+from typing import List, Optional
 
 from ..structures import Sequence, SequenceDetections, TrackSet, check_detections_match
 
 #: detector sources of the ``detector`` config
 DETECTOR_TYPES = ('simulated', 'directory', 'results', 'mmdet3d')
-
-
-def stage_key(settings, upstream: str = '') -> str:
-    """A short hex key of a stage's ``settings`` (JSON-able) and its upstream key."""
-    text = json.dumps(settings, sort_keys=True, default=str) + '|' + upstream
-    return hashlib.sha1(text.encode()).hexdigest()[:16]
-
-
-def file_key(path: str) -> str:
-    """A short hex key of a file's bytes (``''`` when it does not exist)."""
-    if not os.path.isfile(path):
-        return ''
-    h = hashlib.sha1()
-    with open(path, 'rb') as fh:
-        for block in iter(lambda: fh.read(1 << 20), b''):
-            h.update(block)
-    return h.hexdigest()[:16]
+#: sources detected for all sequences at once before the per-sequence stages
+#: (:mod:`.autolabel_detector`): the results pickle is read once, the detector runs once
+BATCH_DETECTOR_TYPES = ('results', 'mmdet3d')
 
 
 def check_detector_cfg(cfg: dict) -> dict:
@@ -71,10 +55,9 @@ def check_detector_cfg(cfg: dict) -> dict:
     return cfg
 
 
-def detect(seq: Sequence, cfg: dict, results: Optional[Dict[str, SequenceDetections]] = None
-           ) -> SequenceDetections:
-    """Base detections of ``seq`` from the configured source (:func:`check_detector_cfg`);
-    ``results``: the ``results`` source already grouped by sequence name."""
+def detect(seq: Sequence, cfg: dict) -> SequenceDetections:
+    """Base detections of ``seq`` from a per-sequence source (:func:`check_detector_cfg`:
+    ``simulated`` or ``directory``)."""
     kind = cfg['type']
     if kind == 'simulated':
         from ..detection import PRESETS, SimulatedDetector
@@ -88,28 +71,16 @@ def detect(seq: Sequence, cfg: dict, results: Optional[Dict[str, SequenceDetecti
                              f'{sorted(PRESETS)}')
         det = SimulatedDetector(config=PRESETS[preset], seed=int(cfg.get('seed', 0)))
         return det.detect_sequence(seq)
-    if kind == 'mmdet3d':
-        raise ValueError(f'sequence {seq.name!r}: the mmdet3d detector stage wrote no '
-                         'detections for it (see the detector run above)')
-    if kind == 'directory':
-        path = os.path.join(cfg['path'], f'{seq.name}.npz')
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f'detector.path {cfg["path"]}: no detections of sequence '
-                                    f'{seq.name!r} ({seq.name}.npz)')
-        det = SequenceDetections.load(path)
-    else:
-        if results is None or seq.name not in results:
-            raise ValueError(f'detector.path {cfg["path"]}: no results of sequence '
-                             f'{seq.name!r}')
-        det = results[seq.name]
+    if kind in BATCH_DETECTOR_TYPES:
+        raise ValueError(f'sequence {seq.name!r}: the {kind} detector stage wrote no '
+                         'detections for it (see the detector stage above)')
+    path = os.path.join(cfg['path'], f'{seq.name}.npz')
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'detector.path {cfg["path"]}: no detections of sequence '
+                                f'{seq.name!r} ({seq.name}.npz)')
+    det = SequenceDetections.load(path)
     check_detections_match(det, seq.name, seq.timestamps, f'detections of {seq.name!r}')
     return det
-
-
-def group_results(path: str, sequences: List[Sequence]) -> Dict[str, SequenceDetections]:
-    """An mmdet3d ``DumpResults`` pickle grouped into detections per sequence."""
-    from ..detection import detections_from_results
-    return {d.sequence_name: d for d in detections_from_results(path, sequences)}
 
 
 def track(seq: Sequence, detections: SequenceDetections, cfg: dict) -> TrackSet:

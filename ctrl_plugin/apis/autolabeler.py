@@ -38,32 +38,21 @@ from mmengine.config import Config
 
 from ..data import list_sequences, read_sequence
 from ..structures import SequenceDetections, TrackSet
-from ..utils.io import atomic_write
 from . import autolabel_stages as stages
+from .autolabel_records import (
+    StageSummary,
+    counts_of,
+    file_key,
+    recorded_counts,
+    stage_key,
+    tally,
+    up_to_date,
+    write_key,
+)
 
 #: per-sequence stages in order, with their output folder and file suffix
 SEQUENCE_STAGES = (('detect', 'detections', '.npz'), ('track', 'tracks', '.npz'),
                    ('proposals', 'proposals', '.npz'), ('trackdata', 'trackdata', '.npz'))
-
-
-@dataclass
-class StageSummary:
-    """What one stage did: sequences run / kept (up to date) / failed, boxes and tracks of
-    its outputs, seconds spent running."""
-
-    name: str
-    run: int = 0
-    kept: int = 0
-    failed: int = 0
-    boxes: int = 0
-    tracks: int = 0
-    seconds: float = 0.0
-
-    def line(self) -> str:
-        """One summary line."""
-        return (f'[autolabel] {self.name:<11} {self.run} run, {self.kept} up to date, '
-                f'{self.failed} failed; {self.tracks} tracks, {self.boxes} boxes; '
-                f'{self.seconds:.1f} s')
 
 
 @dataclass
@@ -75,35 +64,6 @@ class AutoLabelResult:
     errors: Dict[str, str] = field(default_factory=dict)
     sequences: List[str] = field(default_factory=list)
     report: Optional[str] = None
-
-
-def read_key(path: str) -> Optional[dict]:
-    """The key record of output ``path`` (None when missing or unreadable)."""
-    try:
-        with open(path + '.key.json') as fh:
-            return json.load(fh)
-    except (OSError, ValueError):
-        return None
-
-
-def write_key(path: str, key: str, **stats) -> None:
-    """Record that output ``path`` is finished for ``key`` (after the output itself)."""
-    with atomic_write(path + '.key.json', 'w') as fh:
-        json.dump(dict(key=key, **stats), fh)
-
-
-def up_to_date(path: str, key: str) -> bool:
-    """``path`` exists and its key record says it was made for ``key``."""
-    rec = read_key(path)
-    return os.path.exists(path) and rec is not None and rec.get('key') == key
-
-
-def _counts(obj) -> dict:
-    if isinstance(obj, TrackSet):
-        return dict(tracks=len(obj), boxes=sum(len(t) for t in obj))
-    if isinstance(obj, SequenceDetections):
-        return dict(tracks=0, boxes=sum(len(f) for f in obj.frames))
-    return dict(tracks=int(obj.get('tracks', 0)), boxes=int(obj.get('proposals', 0)))
 
 
 def stage_list(settings: dict) -> tuple:
@@ -125,9 +85,10 @@ def sequence_job(job) -> dict:
         prev = None
         for i, (name, folder, suffix) in enumerate(todo):
             path = os.path.join(out_dir, folder, seq.name + suffix)
-            ran_before = name == 'detect' and settings['detector']['type'] == 'mmdet3d'
+            ran_before = (name == 'detect' and
+                          settings['detector']['type'] in stages.BATCH_DETECTOR_TYPES)
             if (resume or ran_before) and up_to_date(path, keys[name]):
-                out[name] = (False, 0.0, read_key(path).get('counts', {}))
+                out[name] = (False, 0.0, recorded_counts(path))
                 prev = None  # read again only if a later stage runs
                 continue
             if prev is None and i > 0:
@@ -135,8 +96,8 @@ def sequence_job(job) -> dict:
                 prev = SequenceDetections.load(before) if i == 1 else TrackSet.load(before)
             start = time.perf_counter()
             prev = _run_stage(name, seq, prev, path, settings)
-            counts = _counts(prev)
-            write_key(path, keys[name], counts=counts)
+            counts = counts_of(prev)
+            write_key(path, keys[name], counts)
             out[name] = (True, time.perf_counter() - start, counts)
     except (ValueError, FileNotFoundError, OSError) as err:
         if strict:
@@ -148,10 +109,7 @@ def sequence_job(job) -> dict:
 def _run_stage(name: str, seq, prev, path: str, settings: dict):
     os.makedirs(os.path.dirname(path), exist_ok=True)
     if name == 'detect':
-        results = None
-        if settings['detector']['type'] == 'results':
-            results = stages.group_results(settings['detector']['path'], [seq])
-        out = stages.detect(seq, settings['detector'], results)
+        out = stages.detect(seq, settings['detector'])
     elif name == 'track':
         out = stages.track(seq, prev, settings['tracker'])
     elif name == 'proposals':
@@ -200,35 +158,32 @@ class AutoLabeler:
         s = self.settings
         det = dict(s['detector'])
         if det['type'] == 'results':
-            det['bytes'] = stages.file_key(det['path'])
+            det['bytes'] = self._file_keys(det['path'])
         elif det['type'] == 'directory':
-            det['bytes'] = stages.file_key(os.path.join(
+            det['bytes'] = file_key(os.path.join(
                 det['path'], os.path.basename(os.path.normpath(seq_dir)) + '.npz'))
         elif det['type'] == 'mmdet3d':
             det['bytes'] = self._file_keys(det['config'], det['checkpoint'])
-        keys = {'detect': stages.stage_key(det, stages.file_key(os.path.join(seq_dir,
-                                                                              INFO_FILE)))}
-        keys['track'] = stages.stage_key(s['tracker'], keys['detect'])
-        keys['proposals'] = stages.stage_key([s['proposals'], stages.file_key(
-            (s['proposals'] or {}).get('rescorer') or '')], keys['track'])
-        keys['trackdata'] = stages.stage_key(s['track_data'], keys['proposals'])
+        keys = {'detect': stage_key(det, file_key(os.path.join(seq_dir, INFO_FILE)))}
+        keys['track'] = stage_key(s['tracker'], keys['detect'])
+        keys['proposals'] = stage_key(
+            [s['proposals'], self._file_keys(s['proposals'].get('rescorer'))], keys['track'])
+        keys['trackdata'] = stage_key(s['track_data'], keys['proposals'])
         ref = s['refiner']
-        keys['refine'] = stages.stage_key(None if ref is None else [
-            ref, self._refiner_bytes()], keys['trackdata'] if ref else keys['proposals'])
-        keys['postprocess'] = stages.stage_key(s['postprocess'], keys['refine'])
-        keys['export'] = stages.stage_key('export-v1', keys['postprocess'])
+        keys['refine'] = stage_key(None if ref is None else [
+            ref, self._file_keys(ref['config'], ref['checkpoint'])],
+            keys['trackdata'] if ref else keys['proposals'])
+        keys['postprocess'] = stage_key(s['postprocess'], keys['refine'])
+        keys['export'] = stage_key('export-v1', keys['postprocess'])
         return keys
 
-    def _refiner_bytes(self) -> str:
-        ref = self.settings['refiner']
-        return self._file_keys(ref['config'], ref['checkpoint'])
-
-    def _file_keys(self, *paths: str) -> str:
-        """Keys of the files' bytes, each read once per labeler."""
+    def _file_keys(self, *paths: Optional[str]) -> str:
+        """Keys of the files' bytes, each file read once per labeler (not once per
+        sequence)."""
         cache = self.__dict__.setdefault('_file_key_cache', {})
         for p in paths:
             if p not in cache:
-                cache[p] = stages.file_key(p)
+                cache[p] = file_key(p)
         return '+'.join(cache[p] for p in paths)
 
     # ------------------------------------------------------------------ run
@@ -250,10 +205,10 @@ class AutoLabeler:
         result = AutoLabelResult(sequences=[])
         dirs = {n: os.path.join(seq_root, n) for n in names}
         keys = {n: self._keys(dirs[n]) for n in names}
-        if self.settings['detector']['type'] == 'mmdet3d':
+        if self.settings['detector']['type'] in stages.BATCH_DETECTOR_TYPES:
             from .autolabel_detector import run_detector
             readable = []
-            for n in names:  # one bad sequence must not stop the detector's data loader
+            for n in names:  # one bad sequence must not stop the detector stage
                 try:
                     read_sequence(dirs[n])
                     readable.append(n)
@@ -270,22 +225,7 @@ class AutoLabeler:
         print(f'[autolabel] {len(names)} sequence(s) in {seq_root}; rank {rank}/{world}: '
               f'{len(mine)}; per-sequence stages ({", ".join(s[0] for s in todo)})')
         outcomes = dict(zip(mine, run_jobs(sequence_job, jobs, self.workers)))
-        for name, _, _ in todo:
-            result.stages[name] = StageSummary(name)
-        for n, res in outcomes.items():
-            if 'error' in res:
-                result.errors.setdefault(n, res['error'])
-                continue
-            for stage, (ran, sec, counts) in res.items():
-                summ = result.stages[stage]
-                summ.run += int(ran)
-                summ.kept += int(not ran)
-                summ.seconds += sec
-                summ.boxes += counts.get('boxes', 0)
-                summ.tracks += counts.get('tracks', 0)
-        for name, _, _ in todo:
-            result.stages[name].failed = len(result.errors)
-            print(result.stages[name].line())
+        tally(outcomes, [t[0] for t in todo], result)
         for n, msg in result.errors.items():
             print(f'[autolabel] {n}: skipped: {msg}')
         if world > 1:

@@ -80,3 +80,20 @@ def enable_tta(cfg: Config) -> None:
         cfg.test_dataloader.collate_fn = cfg.tta_collate_fn
     cfg.tta_model.module = cfg.model
     cfg.model = cfg.tta_model
+
+
+#: config keys of training and validation, dropped when only the test loop runs
+TRAIN_VAL_KEYS = ('train_dataloader', 'train_cfg', 'optim_wrapper', 'param_scheduler',
+                  'val_dataloader', 'val_cfg', 'val_evaluator')
+
+
+def run_test_loop(cfg: Config, checkpoint: str) -> dict:
+    """mmengine's test loop of ``cfg`` with ``checkpoint`` loaded strictly; the training and
+    validation settings are dropped first (a config's training data need not exist)."""
+    from mmengine.runner import Runner
+    for key in TRAIN_VAL_KEYS:
+        cfg[key] = None
+    cfg.load_from = None
+    runner = Runner.from_cfg(cfg)
+    runner.load_checkpoint(checkpoint, strict=True)
+    return runner.test()

@@ -13,10 +13,9 @@ import os
 import pickle
 from typing import List
 
-import mmengine
 import numpy as np
 
-from ..data.sequence_format import FORMAT_VERSION, INFO_FILE, frame_info
+from ..data.sequence_format import FORMAT_VERSION, dump_index, frame_info
 from ..geometry import count_points_in_boxes, world_to_ego_boxes
 from ..structures import FrameRecord, GTInstances, Sequence, TrackSet
 from ..structures.det3d_samples import trackset_to_det3d_samples
@@ -66,10 +65,8 @@ def write_label_sequence(seq: Sequence, trackset: TrackSet, out_root: str) -> Li
     its frame infos."""
     labelled, extra = label_sequence(seq, trackset)
     infos = label_infos(labelled, extra)
-    meta = dict(labelled.metainfo, sequence_name=seq.name, format_version=FORMAT_VERSION)
-    meta['classes'] = list(meta['classes'])
     with atomic_directory(os.path.join(out_root, seq.name)) as tmp:
-        mmengine.dump(dict(metainfo=meta, data_list=infos), os.path.join(tmp, INFO_FILE))
+        dump_index(labelled, tmp, infos)
     return infos
 
 

@@ -11,7 +11,7 @@ from typing import List, NamedTuple, Sequence
 
 import numpy as np
 
-from ..geometry.transforms import invert_pose
+from ..geometry.transforms import relative_pose, transform_points
 
 #: CTRL's offline input: 4 past and 4 future frames, every second frame (t−8 … t+8)
 DEFAULT_OFFSETS = (-8, -6, -4, -2, 2, 4, 6, 8)
@@ -38,12 +38,8 @@ def to_key_frame(points: np.ndarray, ego2world: np.ndarray, key_ego2world: np.nd
                  dt: float) -> np.ndarray:
     """``(N, C)`` neighbour points (x, y, z first, its ego frame) → ``(N, C + 1)`` in the key
     frame's ego frame with the time channel ``dt`` (seconds) appended."""
-    rel = invert_pose(np.asarray(key_ego2world, np.float64)) @ np.asarray(ego2world, np.float64)
-    out = np.empty((len(points), points.shape[1] + 1), np.float32)
-    out[:, :3] = points[:, :3] @ rel[:3, :3].T + rel[:3, 3]
-    out[:, 3:-1] = points[:, 3:]
-    out[:, -1] = dt
-    return out
+    moved = transform_points(points, relative_pose(ego2world, key_ego2world))
+    return np.concatenate([moved, np.full((len(points), 1), dt)], axis=1).astype(np.float32)
 
 
 def frame_dropout(count: int, rng: np.random.Generator, prob: float = 0.2,

@@ -106,7 +106,7 @@ def write_sequence(out_root: PathLike, name: str, frames: Iterable[FrameData],
         metainfo.setdefault('point_columns', ['x', 'y', 'z', 'intensity'][:columns or 4]
                             + [f'f{k}' for k in range(4, columns or 4)])
         seq = Sequence(name, records, tmp, metainfo)
-        _dump(seq, tmp)
+        dump_index(seq, tmp)
     return read_sequence(final)
 
 
@@ -120,15 +120,18 @@ def write_sequence_index(seq: Sequence, out_root: PathLike) -> Sequence:
                                   frame.gt, frame.sample_idx, frame.num_points))
     final = os.path.join(os.fspath(out_root), seq.name)
     with atomic_directory(final) as tmp:
-        _dump(Sequence(seq.name, frames, tmp, seq.metainfo), tmp)
+        dump_index(Sequence(seq.name, frames, tmp, seq.metainfo), tmp)
     return read_sequence(final)
 
 
-def _dump(seq: Sequence, directory: str) -> None:
+def dump_index(seq: Sequence, directory: str, infos: Optional[List[dict]] = None) -> None:
+    """Write ``directory/sequence.pkl`` of ``seq`` (its frame infos, or ``infos`` when given,
+    e.g. with extra per-instance keys)."""
     meta = dict(seq.metainfo, sequence_name=seq.name, format_version=FORMAT_VERSION)
     meta['classes'] = list(meta['classes'])
-    mmengine.dump(dict(metainfo=meta, data_list=[frame_info(seq, i) for i in range(len(seq))]),
-                  os.path.join(directory, INFO_FILE))
+    if infos is None:
+        infos = [frame_info(seq, i) for i in range(len(seq))]
+    mmengine.dump(dict(metainfo=meta, data_list=infos), os.path.join(directory, INFO_FILE))
 
 
 def read_sequence(path: PathLike) -> Sequence:

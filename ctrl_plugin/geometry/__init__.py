@@ -27,7 +27,7 @@ from .points_in_boxes import (
                     points_in_boxes_index,
                     points_in_boxes_mask,
 )
-from .roi_points import RoIPointPairs, gather_roi_points
+from .roi_points import RoIPointPairs, gather_roi_points, to_roi_frame
 from .transforms import (
                     check_pose,
                     ego_to_world_boxes,
@@ -43,7 +43,7 @@ from .transforms import (
 )
 
 __all__ = ['box_corners_3d', 'Components', 'connected_components_bev', 'radius_pairs_bev',
-           'RoIPointPairs', 'gather_roi_points',
+           'RoIPointPairs', 'gather_roi_points', 'to_roi_frame',
     'bev_corners', 'bottom_to_center', 'box_volume', 'center_to_bottom', 'expand_boxes',
     'lidar_to_pandaset', 'lidar_to_waymo', 'pandaset_to_lidar', 'waymo_to_lidar', 'wrap_yaw',
     'IoUParts', 'bev_iou', 'giou_3d', 'iou_3d', 'iou_parts', 'near_pairs', 'PointBoxPairs',

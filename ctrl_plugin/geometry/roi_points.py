@@ -5,17 +5,20 @@ Frames and units: points ``xyz (P, 3)`` and RoIs ``(R, 7)`` LiDAR boxes ``(x, y,
 w, h, yaw)`` in one (ego) frame, metres / radians; ``point_batch (P,)`` and ``roi_batch (R,)``
 sample indices (a point pairs only with RoIs of its own sample). A point is moved into the RoI
 frame by translating by the RoI centre at **half height** and rotating by −yaw, giving local
-``(lx, ly, lz)``; it is kept when strictly inside the box enlarged by ``extra`` (total metres
-per dimension, FSD 0.5), and flagged ``margin`` when not strictly inside the original box.
+``(lx, ly, lz)`` (:func:`to_roi_frame`); it is kept when inside the box enlarged by ``extra``
+(total metres per dimension, FSD 0.5; the containment test of
+:func:`~.points_in_boxes.point_box_pairs`, which finds the pairs through a grid, sample by
+sample), and flagged ``margin`` when not strictly inside the original box.
 
 Caps are deterministic: at most ``max_per_roi`` points per RoI (lowest point index first) and
-at most ``max_pairs`` pairs per sample (in RoI order). Candidates are pre-filtered by the BEV
-distance to the RoI centre (half the enlarged BEV diagonal), RoIs in chunks, so memory is
-``chunk × points of one sample``.
+at most ``max_pairs`` pairs per sample (in RoI order).
 """
 from typing import NamedTuple, Sequence
 
 import torch
+
+from .boxes import expand_boxes
+from .points_in_boxes import point_box_pairs
 
 #: the 13 geometry columns of each pair
 GEOMETRY_COLUMNS = ('x', 'y', 'z', 'lx', 'ly', 'lz', 'back', 'right', 'bottom', 'front', 'left',
@@ -32,32 +35,34 @@ class RoIPointPairs(NamedTuple):
     geometry: torch.Tensor
 
 
+def to_roi_frame(xyz: torch.Tensor, rois: torch.Tensor, origin: str = 'centre'
+                 ) -> torch.Tensor:
+    """Points ``(K, 3)`` in the frames of their RoIs ``(K, 7)``: minus the RoI's centre at half
+    height (``origin='centre'``) or its bottom centre (``'bottom'``), rotated by −yaw."""
+    if origin not in ('centre', 'bottom'):
+        raise ValueError(f"origin must be 'centre' or 'bottom', got {origin!r}")
+    d = xyz - rois[:, :3]
+    if origin == 'centre':
+        d = d - torch.stack([torch.zeros_like(rois[:, 5])] * 2 + [rois[:, 5] / 2], 1)
+    c, s = torch.cos(rois[:, 6]), torch.sin(rois[:, 6])
+    return torch.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c, d[:, 2]], dim=1)
+
+
 def gather_roi_points(xyz: torch.Tensor, point_batch: torch.Tensor, rois: torch.Tensor,
                       roi_batch: torch.Tensor, extra: Sequence[float] = (0.5, 0.5, 0.5),
-                      max_per_roi: int = 256, max_pairs: int = 50000,
-                      chunk: int = 64) -> RoIPointPairs:
+                      max_per_roi: int = 256, max_pairs: int = 50000) -> RoIPointPairs:
     """All (point, RoI) pairs of the module docstring."""
-    dev, dt = xyz.device, xyz.dtype
-    ex = torch.as_tensor(extra, dtype=dt, device=dev)
+    dev = xyz.device
+    grown = expand_boxes(rois, tuple(float(e) for e in extra))
     pts_out, roi_out = [], []
     for s in torch.unique(roi_batch).tolist():
         pidx = torch.nonzero(point_batch == s).flatten()
         ridx = torch.nonzero(roi_batch == s).flatten()
         if not len(pidx):
             continue
-        p = xyz[pidx]
-        for c0 in range(0, len(ridx), chunk):
-            rr = ridx[c0:c0 + chunk]
-            r = rois[rr]
-            half = (r[:, 3:6] + ex) / 2
-            reach = torch.hypot(half[:, 0], half[:, 1])
-            d = p[None, :, :2] - r[:, None, :2]
-            near = (d * d).sum(-1) < reach[:, None] ** 2
-            ri, pi = torch.nonzero(near, as_tuple=True)
-            local = _local(p[pi], r[ri])
-            inside = (local.abs() < half[ri]).all(dim=1)
-            pts_out.append(pidx[pi[inside]])
-            roi_out.append(rr[ri[inside]])
+        pairs = point_box_pairs(xyz[pidx], grown[ridx])  # sorted by RoI, then point
+        pts_out.append(pidx[pairs.point_idx])
+        roi_out.append(ridx[pairs.box_idx])
     if not pts_out:
         empty = torch.zeros(0, dtype=torch.int64, device=dev)
         return RoIPointPairs(empty, empty, xyz.new_zeros((0, 13)))
@@ -69,19 +74,12 @@ def gather_roi_points(xyz: torch.Tensor, point_batch: torch.Tensor, rois: torch.
     keep = _rank_in_group(roi_batch[roi_idx]) < max_pairs  # pairs are in RoI order
     point_idx, roi_idx = point_idx[keep], roi_idx[keep]
     r = rois[roi_idx]
-    local = _local(xyz[point_idx], r)
+    local = to_roi_frame(xyz[point_idx], r)
     half = r[:, 3:6] / 2
     margin = ~(local.abs() < half).all(dim=1)
     geometry = torch.cat([xyz[point_idx], local, local + half, half - local,
-                          margin[:, None].to(dt)], dim=1)
+                          margin[:, None].to(xyz.dtype)], dim=1)
     return RoIPointPairs(point_idx, roi_idx, geometry)
-
-
-def _local(p: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
-    """Points ``(K, 3)`` in the frames of RoIs ``(K, 7)`` (origin at half height)."""
-    d = p - torch.stack([r[:, 0], r[:, 1], r[:, 2] + r[:, 5] / 2], dim=1)
-    c, s = torch.cos(r[:, 6]), torch.sin(r[:, 6])
-    return torch.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c, d[:, 2]], dim=1)
 
 
 def _rank_in_group(group: torch.Tensor) -> torch.Tensor:

@@ -25,6 +25,27 @@ def stack_shapes(crops: Seq[np.ndarray]) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((0, 3))
 
 
+def track_shape_panels(sequence, rows: List[List[tuple]], height_margin: float = 1.0
+                       ) -> List[List[ShapePanel]]:
+    """Panels of stacked shapes: ``rows`` of ``(title, Track)`` (world-frame tracks of
+    ``sequence``); every panel's crops come from one pass over the point files (boxes grown by
+    ``height_margin`` metres in height, as TCO crops), the outline is the median box size."""
+    from ..postprocess.box_points import crop_track_points
+    from ..structures import Track, TrackSet
+    flat = []  # (row, title, track renamed to be unique in one TrackSet)
+    for r, row in enumerate(rows):
+        for title, t in row:
+            flat.append((r, title, Track(f'{len(flat)}', t.label, t.frame_idx, t.boxes_world,
+                                         t.scores, t.source, validate=False)))
+    crops = crop_track_points(TrackSet(sequence.name, [f[2] for f in flat], len(sequence)),
+                              sequence, height_margin=height_margin)
+    out = [[] for _ in rows]
+    for r, title, t in flat:
+        out[r].append(ShapePanel(title, stack_shapes(crops[t.track_id].points),
+                                 np.median(t.boxes_world[:, 3:6], axis=0)))
+    return out
+
+
 def plot_track_shapes(path: str, rows: List[List[ShapePanel]], title: str = '',
                       max_points: int = 20000, seed: int = 0) -> str:
     """Save a PNG: one row per track, one column per panel (e.g. before / after TCO), each a

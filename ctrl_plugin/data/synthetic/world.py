@@ -193,8 +193,10 @@ class World:
             v = cruise * prof
         return v
 
-    def _size(self, label: int) -> Tuple[float, float, float]:
-        return tuple(float(max(0.3, self.rng.normal(m, s))) for m, s in SIZE_PRIORS[label])
+    def _size(self, label: int, rng: Optional[np.random.Generator] = None
+              ) -> Tuple[float, float, float]:
+        rng = self.rng if rng is None else rng
+        return tuple(float(max(0.3, rng.normal(m, s))) for m, s in SIZE_PRIORS[label])
 
     def _active(self) -> np.ndarray:
         n = self.cfg.num_frames
@@ -284,15 +286,11 @@ class World:
                 continue
             s = np.full(n, rng.uniform(s_lo + 40.0, s_hi - 40.0))
             agent = self._add(2, s, np.clip(d, -half, half), False,
-                              size=self._size_from(rng, 2), active=active)
+                              size=self._size(2, rng), active=active)
             # heading across the road, in the direction of travel
             x, y, h = self.road.point(s, d)
             agent.yaw = (h - side * math.pi / 2 + math.pi) % (2 * math.pi) - math.pi
             agent.x, agent.y = x, y
-
-    @staticmethod
-    def _size_from(rng: np.random.Generator, label: int) -> Tuple[float, float, float]:
-        return tuple(float(max(0.3, rng.normal(m, sd))) for m, sd in SIZE_PRIORS[label])
 
     def _turn_off(self, agent: Agent, v: np.ndarray) -> None:
         """From a random frame on, the car turns at constant rate by ±90° and drives on."""

@@ -18,14 +18,12 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
+from ..layers import linear_blocks
 from ..segment_ops import segment_max
 
 
 def _mlp(dims: Sequence[int]) -> nn.Sequential:
-    layers = []
-    for a, b in zip(dims[:-1], dims[1:]):
-        layers += [nn.Linear(a, b, bias=False), nn.LayerNorm(b, eps=1e-3), nn.GELU()]
-    return nn.Sequential(*layers)
+    return linear_blocks(dims, 'gelu', norm_eps=1e-3)
 
 
 class SIROutput(NamedTuple):

@@ -52,3 +52,13 @@ def voxelize(xyz: torch.Tensor, features: torch.Tensor, batch: torch.Tensor,
     point_voxel = torch.full((xyz.shape[0],), -1, dtype=torch.long, device=xyz.device)
     point_voxel[inside] = inverse
     return Voxels(coords, feats, point_voxel, [nz, ny, nx])
+
+
+def voxel_centres(coords: torch.Tensor, voxel_size: Seq[float],
+                  point_cloud_range: Seq[float], dtype: torch.dtype = torch.float32
+                  ) -> torch.Tensor:
+    """``(V, 3)`` geometric centres ``(x, y, z)`` (metres) of voxels ``coords (V, 4)``
+    ``(batch, z, y, x)`` of :func:`voxelize`."""
+    vs = torch.as_tensor(voxel_size, dtype=dtype, device=coords.device)
+    lo = torch.as_tensor(point_cloud_range[:3], dtype=dtype, device=coords.device)
+    return (coords[:, [3, 2, 1]].to(dtype) + 0.5) * vs + lo

@@ -26,14 +26,9 @@ from mmengine.model import BaseModule
 from torch import nn
 
 from ...geometry import box_corners_3d
-from ...geometry.roi_points import RoIPointPairs
+from ...geometry.roi_points import RoIPointPairs, to_roi_frame
 from ..backbones.sparse_instance_recognition import SIRBlock
-
-
-def _to_roi_frame(xyz: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
-    d = xyz - rois[:, :3]
-    c, s = torch.cos(rois[:, 6]), torch.sin(rois[:, 6])
-    return torch.stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c, d[:, 2]], 1)
+from ..layers import linear_blocks
 
 
 def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
@@ -42,7 +37,7 @@ def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
     dyaw = torch.remainder(dyaw + math.pi, 2 * math.pi) - math.pi  # (−π, π]
     flip = dyaw.abs() > math.pi / 2
     dyaw = torch.where(flip, dyaw - torch.sign(dyaw) * math.pi, dyaw)
-    local = _to_roi_frame(gt[:, :3], rois)
+    local = to_roi_frame(gt[:, :3], rois, origin='bottom')
     diag = torch.hypot(rois[:, 3], rois[:, 4])
     z = (local[:, 2] + gt[:, 5] / 2 - rois[:, 5] / 2) / rois[:, 5]
     return torch.stack([local[:, 0] / diag, local[:, 1] / diag, z,
@@ -91,14 +86,6 @@ class RoIHeadOutput(NamedTuple):
     non_empty: torch.Tensor
 
 
-def _mlp_head(c: int, hidden: Sequence[int], out: int, dropout: float) -> nn.Sequential:
-    layers = []
-    for h in hidden:
-        layers += [nn.Linear(c, h, bias=False), nn.LayerNorm(h), nn.GELU(), nn.Dropout(dropout)]
-        c = h
-    return nn.Sequential(*layers, nn.Linear(c, out))
-
-
 @MODELS.register_module()
 class GroupCorrectionHead(BaseModule):
     """FSD's RoI head network (see module docstring).
@@ -120,8 +107,8 @@ class GroupCorrectionHead(BaseModule):
             blocks - 1)
         self.blocks = nn.ModuleList(SIRBlock(c, channels, gate_channels=13) for c in widths)
         roi = 2 * channels * blocks
-        self.cls = _mlp_head(roi, hidden, 1, dropout)
-        self.reg = _mlp_head(roi, hidden, 7, dropout)
+        self.cls = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=1)
+        self.reg = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=7)
         self.register_buffer('xyz_normalizer', torch.tensor(xyz_normalizer), persistent=False)
 
     def forward(self, points: torch.Tensor, feats: torch.Tensor, rois: torch.Tensor,

@@ -18,6 +18,7 @@ from mmengine.model import BaseModule
 from torch import nn
 
 from ...geometry import points_in_boxes_index
+from ..layers import linear_blocks
 
 
 def encode_cluster_boxes(boxes: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
@@ -30,13 +31,6 @@ def decode_cluster_boxes(codes: torch.Tensor, centres: torch.Tensor) -> torch.Te
     """Inverse of :func:`encode_cluster_boxes` (yaw = atan2(sin, cos))."""
     return torch.cat([codes[:, :3] + centres, torch.exp(codes[:, 3:6]) - 1e-6,
                       torch.atan2(codes[:, 6:7], codes[:, 7:8])], dim=1)
-
-
-def _mlp(dims: Sequence[int]) -> List[nn.Module]:
-    out = []
-    for a, b in zip(dims[:-1], dims[1:]):
-        out += [nn.Linear(a, b, bias=False), nn.LayerNorm(b), nn.ReLU(inplace=True)]
-    return out
 
 
 class ClusterHeadOutput(NamedTuple):
@@ -81,11 +75,10 @@ class SparseClusterHead(BaseModule):
                  loss_size: Optional[dict] = None, loss_rot: Optional[dict] = None,
                  init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
-        self.shared = nn.Sequential(*_mlp([in_channels, *shared_channels]))
+        self.shared = linear_blocks([in_channels, *shared_channels], 'relu')
         c = shared_channels[-1]
         self.tasks = nn.ModuleList(nn.ModuleDict({
-            name: nn.Sequential(*_mlp([c, head_channels, head_channels]),
-                                nn.Linear(head_channels, out))
+            name: linear_blocks([c, head_channels, head_channels], 'relu', out=out)
             for name, out in self.BRANCHES}) for _ in range(num_classes))
         self.num_classes = num_classes
         self.loss_cls = MODELS.build(loss_cls or dict(

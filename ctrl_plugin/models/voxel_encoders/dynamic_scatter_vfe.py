@@ -16,7 +16,7 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
-from ..backbones.voxelize import voxelize
+from ..backbones.voxelize import voxel_centres, voxelize
 from ..segment_ops import segment_max
 
 
@@ -73,9 +73,8 @@ class DynamicScatterVFE(BaseModule):
         if self.with_cluster_center:
             parts.append(pts[:, :3] - vox.features[pv])
         if self.with_voxel_center:
-            vs = pts.new_tensor(self.voxel_size)
-            lo = pts.new_tensor(self.point_cloud_range[:3])
-            centre = (vox.coords[:, [3, 2, 1]].to(pts.dtype) + 0.5) * vs + lo
+            centre = voxel_centres(vox.coords, self.voxel_size, self.point_cloud_range,
+                                   pts.dtype)
             parts.append(pts[:, :3] - centre[pv])
         x = torch.cat(parts, dim=1)
         v = vox.coords.shape[0]

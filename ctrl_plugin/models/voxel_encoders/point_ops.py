@@ -9,7 +9,7 @@ from typing import Dict, NamedTuple, Sequence
 
 import torch
 
-from ..backbones.voxelize import voxelize
+from ..backbones.voxelize import voxel_centres, voxelize
 from ..segment_ops import segment_mean
 
 
@@ -21,9 +21,7 @@ def voxel_to_point(voxel_feats: torch.Tensor, coords: torch.Tensor, point_voxel:
     ``(batch, z, y, x)``."""
     inside = point_voxel >= 0
     pv = point_voxel[inside]
-    vs = xyz.new_tensor(voxel_size)
-    lo = xyz.new_tensor(point_cloud_range[:3])
-    centre = (coords[:, [3, 2, 1]].to(xyz.dtype) + 0.5) * vs + lo
+    centre = voxel_centres(coords, voxel_size, point_cloud_range, xyz.dtype)
     return torch.cat([voxel_feats[pv], xyz[inside] - centre[pv]], dim=1)
 
 

@@ -125,17 +125,48 @@ def associate_by_distance(track_xy: np.ndarray, det_xy: np.ndarray, track_labels
     return associate_sparse(len(track_xy), len(det_xy), ti, dj, 1.0 / (1.0 + dist[ti, dj]), 0.0)
 
 
+def greedy_keep(boxes: np.ndarray, scores: np.ndarray, labels: np.ndarray,
+                thresholds: np.ndarray, fixed: np.ndarray = None) -> np.ndarray:
+    """Greedy suppression of world-frame boxes ``(N, 7)`` in descending score, the ``fixed``
+    boxes (``(N,)`` bool, never suppressed) first: a box is dropped when its BEV IoU with a
+    kept, higher-ranked box of the same label exceeds its own threshold ``thresholds (N,)``
+    (NaN: never dropped). Only boxes whose BEV circles overlap are compared
+    (:func:`~ctrl_plugin.geometry.near_pairs`, never an ``N × N`` matrix). Returns the
+    ``(N,)`` keep mask."""
+    n = len(boxes)
+    keep = np.ones(n, bool)
+    if n == 0:
+        return keep
+    fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
+    order = np.lexsort((np.arange(n), -np.asarray(scores, np.float64), ~fixed))
+    rank = np.empty(n, np.int64)
+    rank[order] = np.arange(n)
+    radius = 0.5 * np.hypot(boxes[:, 3], boxes[:, 4])
+    ia, jb = near_pairs(boxes[:, :2], radius, boxes[:, :2], radius, labels, labels)
+    sel = (rank[jb] < rank[ia]) & ~fixed[ia] & ~np.isnan(thresholds[ia])
+    ia, jb = ia[sel], jb[sel]
+    if not len(ia):
+        return keep
+    over = bev_iou(boxes[ia], boxes[jb], aligned=True) > thresholds[ia]
+    ia, jb = ia[over], jb[over]
+    by = np.argsort(rank[ia], kind='stable')
+    ia, jb = ia[by], jb[by]
+    starts = np.searchsorted(rank[ia], rank[order])
+    ends = np.searchsorted(rank[ia], rank[order], side='right')
+    for k, i in enumerate(order):  # in rank order: drop when a kept higher-ranked box overlaps
+        if starts[k] < ends[k] and keep[jb[starts[k]:ends[k]]].any():
+            keep[i] = False
+    return keep
+
+
 def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
     """Greedy BEV-IoU NMS; returns the kept indices in descending score order."""
     if len(boxes) == 0:
         return np.zeros(0, np.int64)
+    keep = greedy_keep(boxes, scores, np.zeros(len(boxes), np.int64),
+                       np.full(len(boxes), float(iou_threshold)))
     order = np.argsort(-np.asarray(scores), kind='stable')
-    iou = bev_iou(boxes[order], boxes[order])
-    keep = np.ones(len(order), bool)
-    for i in range(len(order)):
-        if keep[i]:
-            keep[i + 1:] &= iou[i, i + 1:] <= iou_threshold
-    return order[keep]
+    return order[keep[order]]
 
 
 def suppress_births(birth_boxes: np.ndarray, birth_scores: np.ndarray,
@@ -146,49 +177,22 @@ def suppress_births(birth_boxes: np.ndarray, birth_scores: np.ndarray,
     a detection matched to a track in this frame (``kept_boxes (K, 7)``) or a higher-scored
     birth — exceeds ``iou_threshold`` (a float, or one per label: indexable by label, None
     for a label that is never suppressed). Returns a ``(B,)`` bool mask (True: may start a
-    track). Only pairs whose BEV circles overlap are compared (:func:`near_pairs`).
+    track); :func:`greedy_keep` with the matched detections fixed in front.
 
     This is the duplicate rule of birth only: a detector's shifted second box of an object
     that is already tracked starts no track of its own (NMS before association would instead
     let a high-scored false positive suppress the true detection it overlaps)."""
-    b = len(birth_boxes)
-    allowed = np.ones(b, bool)
+    b, k = len(birth_boxes), len(kept_boxes)
     if b == 0:
-        return allowed
+        return np.ones(0, bool)
     labels = np.asarray(birth_labels, np.int64)
     if np.isscalar(iou_threshold):
         thr = np.full(b, float(iou_threshold))
     else:
         per = np.array([np.nan if t is None else float(t) for t in iou_threshold])
         thr = per[labels]
-    active = ~np.isnan(thr)
-    if not active.any():
-        return allowed
-    radius = 0.5 * np.hypot(birth_boxes[:, 3], birth_boxes[:, 4])
-    if len(kept_boxes):
-        ia, jb = near_pairs(birth_boxes[:, :2], radius, kept_boxes[:, :2],
-                            0.5 * np.hypot(kept_boxes[:, 3], kept_boxes[:, 4]), labels,
-                            kept_labels)
-        if len(ia):
-            over = bev_iou(birth_boxes[ia], kept_boxes[jb], aligned=True) > thr[ia]
-            allowed[ia[over]] = False
-    allowed |= ~active
-    ia, jb = near_pairs(birth_boxes[:, :2], radius, birth_boxes[:, :2], radius, labels, labels)
-    higher = (birth_scores[jb] > birth_scores[ia]) | (
-        (birth_scores[jb] == birth_scores[ia]) & (jb < ia))  # jb ranks before ia
-    ia, jb = ia[higher & active[ia]], jb[higher & active[ia]]
-    if len(ia):
-        over = bev_iou(birth_boxes[ia], birth_boxes[jb], aligned=True) > thr[ia]
-        ia, jb = ia[over], jb[over]
-        # greedy in rank order: a candidate falls when any higher-ranked survivor overlaps it
-        order = np.lexsort((np.arange(b), -birth_scores))
-        rank = np.empty(b, np.int64)
-        rank[order] = np.arange(b)
-        by = np.argsort(rank[ia], kind='stable')
-        ia, jb = ia[by], jb[by]
-        starts = np.searchsorted(rank[ia], rank[order])
-        ends = np.searchsorted(rank[ia], rank[order], side='right')
-        for k, i in enumerate(order):
-            if allowed[i] and starts[k] < ends[k] and allowed[jb[starts[k]:ends[k]]].any():
-                allowed[i] = False
-    return allowed
+    boxes = np.concatenate([np.asarray(kept_boxes).reshape(k, 7), birth_boxes])
+    return greedy_keep(boxes, np.concatenate([np.zeros(k), birth_scores]),
+                       np.concatenate([np.asarray(kept_labels, np.int64), labels]),
+                       np.concatenate([np.full(k, np.nan), thr]),
+                       np.arange(k + b) < k)[k:]

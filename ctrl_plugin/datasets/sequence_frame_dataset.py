@@ -38,6 +38,8 @@ class SequenceFrameDataset(Det3DDataset):
             ``neighbour_frames`` (:class:`~ctrl_plugin.data.neighbour_frames.NeighbourFrame`
             dicts, frames outside the sequence skipped) for ``LoadNeighbourFrames``; None:
             none (single-frame input).
+        frame_interval: use every ``frame_interval``-th frame of each sequence as a sample
+            (mmdet3d Waymo's ``load_interval``; neighbour frames still come from all frames).
         **kwargs: passed to :class:`mmdet3d.datasets.Det3DDataset` (``modality``,
             ``box_type_3d``, ``load_eval_anns``, ``backend_args``…).
 
@@ -49,7 +51,12 @@ class SequenceFrameDataset(Det3DDataset):
     def __init__(self, *, data_root: str, sequences: Optional[Seq[str]] = None,
                  pipeline: Optional[list] = None, metainfo: Optional[dict] = None,
                  test_mode: bool = False, filter_empty_gt: bool = True,
-                 neighbour_offsets: Optional[Seq[int]] = None, **kwargs) -> None:
+                 neighbour_offsets: Optional[Seq[int]] = None, frame_interval: int = 1,
+                 **kwargs) -> None:
+        if int(frame_interval) < 1:
+            raise ValueError(f'SequenceFrameDataset: frame_interval must be >= 1, got '
+                             f'{frame_interval}')
+        self.frame_interval = int(frame_interval)
         self.sequence_names = list(sequences) if sequences is not None else None
         self.neighbour_offsets = None if neighbour_offsets is None else [
             int(o) for o in neighbour_offsets]
@@ -75,6 +82,8 @@ class SequenceFrameDataset(Det3DDataset):
         for name in names:
             seq = read_sequence(os.path.join(self.data_root, name))
             for i, frame in enumerate(seq.frames):
+                if i % self.frame_interval:
+                    continue
                 info = dict(sample_idx=len(data_list), source_sample_idx=frame.sample_idx,
                             sequence_name=seq.name, frame_idx=frame.frame_idx,
                             timestamp=frame.timestamp, ego2global=frame.ego2world,

@@ -24,11 +24,23 @@ def test_topk_is_over_the_whole_batch_and_thresholds_are_strict():
                            [0.7, 0.3, 0.9]])
     batch = torch.tensor([0, 0, 1, 1])
     m = select_foreground(scores, batch, 2, foreground_schedule(0, THR), topk=(2, 1, 1))
-    # class 0: sample 1 had none in the top 2 -> the first point of every sample is added
+    # class 0: sample 1 had none in the top 2 -> its first point is added
     assert m[:, 0].tolist() == [True, True, True, False]
     m = select_foreground(scores, batch, 2, foreground_schedule(None, THR))
     assert m[:, 2].tolist() == [True, False, False, True]  # 0.25 is not > 0.25
-    assert m[:, 1].tolist() == [True, False, True, True]  # sample 0 starved -> firsts added
+    assert m[:, 1].tolist() == [True, False, True, True]  # sample 0 starved -> its first added
+
+
+def test_only_starved_samples_are_forced():
+    scores = torch.tensor([[0.1, 0.0, 0.0], [0.2, 0.0, 0.0], [0.1, 0.0, 0.0],
+                           [0.9, 0.0, 0.0]])
+    batch = torch.tensor([0, 0, 1, 1])
+    m = select_foreground(scores, batch, 2, foreground_schedule(None, THR))
+    # class 0: sample 0 has none -> its first point; sample 1 keeps just its own (index 3)
+    assert m[:, 0].tolist() == [True, False, False, True]
+    # a sample's mask does not depend on its batch mates
+    alone = select_foreground(scores[2:], batch[2:] - 1, 1, foreground_schedule(None, THR))
+    assert torch.equal(alone, m[2:])
 
 
 def test_no_points():

@@ -1,4 +1,7 @@
-"""TrackSparseUNet: a spconv Sparse UNet over all points of a batch of tracks."""
+"""TrackSparseUNet: a spconv Sparse UNet over all points of a batch of tracks — and, built with
+``unet=``, the voxel backbone FSD and the refiner share (the paper's refiner backbone is FSD's
+Sparse UNet), so an FSD checkpoint's ``backbone.`` weights load into the refiner."""
+from typing import NamedTuple, Optional
 from typing import Sequence as Seq
 
 import spconv.pytorch as spconv
@@ -8,6 +11,16 @@ from mmengine.model import BaseModule
 from torch import nn
 
 from .voxelize import voxelize
+
+
+class VoxelFeatures(NamedTuple):
+    """Output of :meth:`TrackSparseUNet.forward_voxels`: ``features (V, F)`` of the non-empty
+    voxels, their ``coords (V, 4)`` int32 ``(batch, z, y, x)``, ``point_voxel (P,)`` int64
+    voxel of every point (−1: outside the range)."""
+
+    features: torch.Tensor
+    coords: torch.Tensor
+    point_voxel: torch.Tensor
 
 
 def _block(c_in: int, c_out: int, key: str) -> spconv.SparseSequential:
@@ -33,7 +46,17 @@ class TrackSparseUNet(BaseModule):
         decoder_channels: per stage from the deepest, ``(lateral, merge, out)`` channels; the
             lateral branch reads the encoder skip of the same level; inverse convolutions go
             up one level between stages.
-        out_channels: per-point output channels.
+        out_channels: per-point output channels (a Linear on the UNet's output; None: none,
+            the UNet's own channels — FSD).
+        voxel_encoder: with ``unet``: a voxel feature encoder config (``DynamicScatterVFE``;
+            its ``in_channels``, ``voxel_size`` and ``point_cloud_range`` are set from this
+            module's); None: the mean of the point features per voxel.
+        unet: a UNet config (``SimpleSparseUNet``, FSD's exact UNet; ``in_channels`` and the
+            geometry are set here) used instead of the built-in stages above
+            (``base_channels`` / ``encoder_channels`` / ``decoder_channels`` are then unused).
+            ``init_cfg=dict(type='Pretrained', checkpoint=FSD_CKPT, prefix='backbone.')``
+            starts this module from an FSD checkpoint (encoder and UNet; the output Linear
+            stays fresh).
     """
 
     def __init__(self, *, in_channels: int, voxel_size: Seq[float] = (0.2, 0.2, 0.2),
@@ -43,13 +66,22 @@ class TrackSparseUNet(BaseModule):
                                                     (128, 128, 128), (256, 256, 256)),
                  decoder_channels: Seq[Seq[int]] = ((256, 256, 128), (128, 128, 64),
                                                     (64, 64, 64), (64, 64, 64), (64, 64, 64)),
-                 out_channels: int = 128, init_cfg=None) -> None:
+                 out_channels: Optional[int] = 128, voxel_encoder: Optional[dict] = None,
+                 unet: Optional[dict] = None, init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
-        if len(decoder_channels) != len(encoder_channels):
-            raise ValueError('decoder_channels needs one stage per encoder stage')
         self.in_channels = int(in_channels)
         self.voxel_size = tuple(voxel_size)
         self.point_cloud_range = tuple(point_cloud_range)
+        if unet is not None:
+            self._build_shared(voxel_encoder, unet, out_channels)
+            return
+        if voxel_encoder is not None:
+            raise ValueError('TrackSparseUNet: voxel_encoder needs unet=dict(type=...)')
+        if out_channels is None:
+            raise ValueError('TrackSparseUNet: out_channels=None needs unet=dict(type=...)')
+        if len(decoder_channels) != len(encoder_channels):
+            raise ValueError('decoder_channels needs one stage per encoder stage')
+        self.unet = None
         self.input_conv = _block(in_channels, base_channels, 'subm0')
         self.down = nn.ModuleList()
         self.enc = nn.ModuleList()
@@ -86,9 +118,69 @@ class TrackSparseUNet(BaseModule):
         self.out = nn.Linear(c, out_channels)
         self.out_channels = out_channels
 
+    def _build_shared(self, voxel_encoder: Optional[dict], unet: dict,
+                      out_channels: Optional[int]) -> None:
+        geometry = dict(voxel_size=list(self.voxel_size),
+                        point_cloud_range=list(self.point_cloud_range))
+        c = self.in_channels
+        self.voxel_encoder = None
+        if voxel_encoder is not None:
+            self.voxel_encoder = MODELS.build(dict(voxel_encoder, in_channels=c, **geometry))
+            c = int(voxel_encoder.get('feat_channels', (64, 64))[-1])
+        self.unet = MODELS.build(dict(unet, in_channels=c, **geometry))
+        c = self.unet.out_channels
+        self.out = nn.Linear(c, out_channels) if out_channels is not None else nn.Identity()
+        self.out_channels = int(out_channels if out_channels is not None else c)
+
+    def init_weights(self) -> None:
+        """As mmengine's, but a ``Pretrained`` ``init_cfg`` with a ``prefix`` loads through
+        :func:`~ctrl_plugin.utils.checkpoint.load_prefixed` after the children are
+        initialised (mmengine's prefix loading drops the metadata spconv kernels need)."""
+        cfg = self.init_cfg
+        if not (isinstance(cfg, dict) and cfg.get('type') == 'Pretrained' and cfg.get('prefix')):
+            super().init_weights()
+            return
+        from mmengine.logging import print_log
+
+        from ...utils.checkpoint import load_prefixed
+        self.init_cfg = None
+        try:
+            super().init_weights()
+        finally:
+            self.init_cfg = cfg
+        got = load_prefixed(self, cfg['checkpoint'], cfg['prefix'])
+        print_log(f'TrackSparseUNet: {got.loaded} tensors from {cfg["checkpoint"]} '
+                  f'({cfg["prefix"]}*); kept as initialised: {", ".join(got.missing) or "none"}',
+                  logger='current')
+
+    def forward_voxels(self, points: torch.Tensor, batch: torch.Tensor, batch_size: int
+                       ) -> VoxelFeatures:
+        """UNet features of the voxels of ``points (P, C)`` (x, y, z metres first) of samples
+        ``batch (P,)`` (needs ``unet=``; before the output Linear)."""
+        if self.unet is None:
+            raise ValueError('TrackSparseUNet.forward_voxels needs the module built with '
+                             'unet=dict(type=...)')
+        if self.voxel_encoder is not None:
+            vox = self.voxel_encoder(points, batch)
+        else:
+            vox = voxelize(points[:, :3], points, batch, self.voxel_size, self.point_cloud_range)
+        if vox.features.shape[0] == 0:
+            return VoxelFeatures(points.new_zeros((0, self.unet.out_channels)), vox.coords,
+                                 vox.point_voxel)
+        feats = self.unet(vox.features, vox.coords, batch_size, vox.spatial_shape)
+        return VoxelFeatures(feats, vox.coords, vox.point_voxel)
+
     def forward(self, xyz: torch.Tensor, features: torch.Tensor, batch: torch.Tensor,
                 batch_size: int) -> torch.Tensor:
-        """Per-point features ``(P, out_channels)`` (zeros for points outside the range)."""
+        """Per-point features ``(P, out_channels)`` (zeros for points outside the range);
+        ``features`` hold x, y, z first when a voxel encoder is used."""
+        if self.unet is not None:
+            vox = self.forward_voxels(features, batch, batch_size)
+            out = features.new_zeros((features.shape[0], self.out_channels))
+            inside = vox.point_voxel >= 0
+            if vox.features.shape[0]:
+                out[inside] = self.out(vox.features)[vox.point_voxel[inside]]
+            return out
         vox = voxelize(xyz, features, batch, self.voxel_size, self.point_cloud_range)
         if vox.features.shape[0] == 0:
             return xyz.new_zeros((xyz.shape[0], self.out_channels))

@@ -1,4 +1,5 @@
 """Detectors (``MODELS``)."""
+from .fsd import FSD
 from .track_refiner import TrackRefiner
 
-__all__ = ['TrackRefiner']
+__all__ = ['FSD', 'TrackRefiner']

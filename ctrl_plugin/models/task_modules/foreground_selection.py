@@ -10,9 +10,11 @@ all samples of a batch, ``batch (P,)`` the sample of each point. Modes:
   ``score > thr[c] + buffer``, the buffer falling linearly from ``threshold_buffer`` to 0;
 * **thresholds** afterwards (and at test): ``score > thr[c]``.
 
-Then, if some sample has no foreground point of class ``c``, the first point (lowest index) of
-**every** sample is made foreground for ``c``, so every sample reaches the heads (FSD's rule, with
-a deterministic choice instead of CUDA-atomic order).
+Then every sample without a foreground point of class ``c`` gets its first point (lowest
+index) as foreground for ``c``, so every sample reaches the heads. FSD forces one point of
+**every** sample of the batch as soon as one sample is starved (in CUDA-atomic order); we force
+only the starved samples, deterministically, so that at test a sample's result does not depend
+on the other samples of its batch.
 """
 from typing import NamedTuple, Optional, Sequence
 
@@ -55,11 +57,9 @@ def select_foreground(scores: torch.Tensor, batch: torch.Tensor, num_samples: in
             mask[:, k] = scores[:, k] > schedule.thresholds[k]
     counts = torch.zeros((num_samples, c), dtype=torch.int64, device=scores.device)
     counts.index_add_(0, batch.long(), mask.long())
-    starved = (counts == 0).any(dim=0)  # per class: some sample has no foreground
-    if starved.any():
-        pos = torch.arange(p, device=scores.device)
-        first = torch.full((num_samples,), p, dtype=torch.int64, device=scores.device)
-        first.scatter_reduce_(0, batch.long(), pos, reduce='amin')
-        first = first[first < p]
-        mask[first[:, None], torch.nonzero(starved).flatten()[None, :]] = True
+    pos = torch.arange(p, device=scores.device)
+    first = torch.full((num_samples,), p, dtype=torch.int64, device=scores.device)
+    first.scatter_reduce_(0, batch.long(), pos, reduce='amin')
+    sample, cls = torch.nonzero((counts == 0) & (first < p)[:, None], as_tuple=True)
+    mask[first[sample], cls] = True
     return mask

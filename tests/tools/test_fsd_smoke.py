@@ -1,0 +1,78 @@
+"""FSD's smoke config end to end through the mmdet3d-style CLIs (train → checkpoint → test on a
+tiny sequence with past and future frames), an FSD checkpoint starting a refiner's backbone,
+and FSD as the base detector of the auto-labelling chain."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from mmdet3d.registry import MODELS
+from mmengine.config import Config
+from mmengine.registry import init_default_scope
+
+from ctrl_plugin.data import write_sequence
+from tests.conftest import load_tool, make_frames
+
+REPO = Path(__file__).resolve().parents[2]
+FSD_SMOKE = str(REPO / 'configs' / 'smoke' / 'fsd_smoke.py')
+REFINER_FROM_FSD = str(REPO / 'configs' / 'smoke' / 'ctrl_refiner_fsd_smoke.py')
+
+
+def test_fsd_train_test_and_checkpoint_sharing(tmp_path):
+    root = tmp_path / 'seqs'
+    write_sequence(root, 'tiny', make_frames(6),
+                   dict(source='test', point_columns=['x', 'y', 'z', 'intensity', 't']))
+    work = tmp_path / 'fsd'
+    opts = [f'{k}_dataloader.dataset.data_root={root}' for k in ('train', 'val', 'test')]
+    assert load_tool('train').main([FSD_SMOKE, '--work-dir', str(work), '--cfg-options',
+                                    *opts]) == 0
+    ckpt = work / 'epoch_1.pth'
+    assert ckpt.is_file()
+    metrics = load_tool('test').main([FSD_SMOKE, str(ckpt), '--work-dir', str(work),
+                                      '--cfg-options', *opts])
+    aph = [v for k, v in metrics.items() if k.endswith('Car/L2_3D_APH')]
+    assert len(aph) == 1 and 0.0 <= aph[0] <= 1.0
+    from ctrl_plugin.structures import TrackSet
+    tracks = TrackSet.load(work / 'tracks' / 'tiny.npz')  # BidirectionalTrackingHook
+    assert tracks.num_frames == 6
+
+    # the refiner's backbone starts from the FSD checkpoint's voxel encoder + Sparse UNet
+    init_default_scope('mmdet3d')
+    cfg = Config.fromfile(REFINER_FROM_FSD)
+    cfg.model.backbone.init_cfg.checkpoint = str(ckpt)
+    refiner = MODELS.build(cfg.model)
+    refiner.init_weights()
+    state = torch.load(ckpt, map_location='cpu', weights_only=False)['state_dict']
+    copied = 0
+    for name, value in refiner.backbone.state_dict().items():
+        if name.startswith(('voxel_encoder.', 'unet.')):
+            assert torch.equal(value, state['backbone.' + name]), name
+            copied += 1
+        else:
+            assert 'backbone.' + name not in state  # the refiner's own output layer
+    assert copied == sum(1 for k in state if k.startswith('backbone.'))
+    assert torch.count_nonzero(refiner.backbone.unet.conv_input[0].weight) > 0
+    from ctrl_plugin.utils.checkpoint import load_prefixed
+    with pytest.raises(KeyError, match='no tensor named head'):
+        load_prefixed(refiner.backbone, str(ckpt), 'head.')
+
+    check_autolabel_chain(root, ckpt, tmp_path)
+
+
+def check_autolabel_chain(root, ckpt, tmp_path):
+    """FSD's predictions → detections → tracks through the auto-labeller's mmdet3d stage."""
+    from ctrl_plugin.apis import AutoLabeler
+    from ctrl_plugin.structures import SequenceDetections, TrackSet
+    cfg = dict(custom_imports=dict(imports=['ctrl_plugin']),
+               detector=dict(type='mmdet3d', config=FSD_SMOKE, checkpoint=str(ckpt)),
+               tracker=dict(type='BidirectionalImmortalTracker'),
+               proposals=dict(rescorer=None, smoothing_window=5),
+               track_data=dict(extra_width=2.0, max_points=64, seed=0),
+               refiner=dict(config=None), postprocess=[],
+               report=dict(max_sequences=1, bev_frames=1, shapes=1))
+    res = AutoLabeler(cfg).run(str(root), str(tmp_path / 'labels'))
+    assert not res.errors and res.stages['detector'].run == 1
+    dets = SequenceDetections.load(tmp_path / 'labels' / 'detections' / 'tiny.npz')
+    assert len(dets) == 6
+    assert all(np.isfinite(f.bboxes_3d).all() for f in dets.frames)
+    TrackSet.load(tmp_path / 'labels' / 'final' / 'tiny.npz')

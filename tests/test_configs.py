@@ -26,13 +26,19 @@ def test_configs_exist():
 
 
 @pytest.mark.parametrize('path', CONFIGS, ids=lambda p: str(p.relative_to(CONFIG_DIR)))
-def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db):
+def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, tmp_path):
     for base in _bases(path):
         assert not _bases((path.parent / base).resolve()), f'{path}: more than one _base_ level'
     cfg = Config.fromfile(str(path))
     assert 'ctrl_plugin' in cfg.custom_imports['imports']
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     root, _ = tiny_sequence
+    if cfg.get('load_dim', 5) != 5:  # e.g. Waymo's 6 stored columns
+        from ctrl_plugin.data import write_sequence
+        from tests.conftest import make_frames
+        root = tmp_path / f'seqs{cfg.load_dim}'
+        write_sequence(root, 'tiny', make_frames(columns=cfg.load_dim),
+                       dict(source='test', point_columns=[f'c{i}' for i in range(cfg.load_dim)]))
     manifest, seq_root = tiny_waymo_track_db if path.parent.name == 'ctrl' else tiny_track_db
     built = 0
     for split in ('train', 'val', 'test'):
@@ -51,10 +57,12 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db):
                 assert 'cls_target' in sample['inputs']
         else:
             ds_cfg['data_root'] = str(root)
+            interval = ds_cfg.get('frame_interval', 1)
             dataset = DATASETS.build(ds_cfg)
-            assert len(dataset) == 5
+            assert len(dataset) == len(range(0, 5, interval))
             sample = dataset[0]
-            assert sample['inputs']['points'].shape[1] == cfg.use_dim
+            # FSD configs append the time channel of their neighbour frames
+            assert sample['inputs']['points'].shape[1] == cfg.get('point_channels', cfg.use_dim)
             meta = sample['data_samples'].metainfo
             assert meta['sequence_name'] == 'tiny' and 'frame_idx' in meta
         built += 1

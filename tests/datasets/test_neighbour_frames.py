@@ -34,9 +34,9 @@ def pipeline(**kw):
 
 
 def build(root, **kw):
+    kw.setdefault('neighbour_offsets', [-8, -6, -4, -2, 2, 4, 6, 8])
     return DATASETS.build(dict(type='SequenceFrameDataset', data_root=str(root),
-                               neighbour_offsets=[-8, -6, -4, -2, 2, 4, 6, 8], test_mode=True,
-                               pipeline=[], **kw))
+                               test_mode=True, pipeline=[], **kw))
 
 
 def run(ds, i, **kw):
@@ -94,3 +94,16 @@ def test_bad_settings_and_inputs_are_named(static_world):
     info = TRANSFORMS.build(pipeline()[0])(ds.get_data_info(0))
     with pytest.raises(KeyError, match='neighbour_frames'):
         TRANSFORMS.build(pipeline()[1])(info)
+
+
+def test_frame_interval_samples_key_frames_but_keeps_every_neighbour(static_world):
+    ds = build(static_world, frame_interval=4)
+    frames = [ds.get_data_info(i)['frame_idx'] for i in range(len(ds))]
+    assert frames == list(range(0, len(build(static_world)), 4))
+    out = run(ds, 1, dropout_prob=0.0)  # key frame 4: neighbours 2 (skipped: -6, -8) … 12
+    assert sorted(set(out['points'].tensor.numpy()[:, 4].tolist())) == [0, 2, 4, 6, 8, 10, 12]
+    alone = run(build(static_world, neighbour_offsets=[]), 4, dropout_prob=0.0)
+    assert out['num_neighbour_frames'] == 6 and alone['num_neighbour_frames'] == 0
+    assert np.all(alone['points'].tensor.numpy()[:, 5] == 0)  # 1 frame: time channel 0
+    with pytest.raises(ValueError, match='frame_interval'):
+        build(static_world, frame_interval=0)

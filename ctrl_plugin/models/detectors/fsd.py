@@ -10,10 +10,10 @@ a mean down-sampling in ``downsample`` cubes) → voxel backbone (``TrackSparseU
 checkpoints start refiners) → voxel → point neck (+ offset to the voxel centre) →
 ``VoteSegHead`` → 0.1 m pre-voxelization → per-class foreground (warm-up by ``FSDWarmupHook``)
 → grouping of voted centres (:func:`~ctrl_plugin.models.task_modules.group_instances`) →
-``SparseInstanceRecognition`` → ``SparseClusterHead`` (proposals; rotated NMS from
-``mmcv.ops.nms_rotated``, CPU and CUDA) → ``GroupCorrectionHead`` on the points gathered in the
+``SparseInstanceRecognition`` → ``SparseClusterHead`` (proposals; rotated BEV NMS,
+:func:`~ctrl_plugin.models.task_modules.box_nms.rotated_nms`) → ``GroupCorrectionHead`` on the points gathered in the
 enlarged proposals → per-class rotated NMS ranked by the first-stage score, output score the
-RoI head's. Every op is plain torch / spconv / mmcv with CPU and CUDA kernels; every op keeps
+RoI head's. Every op is plain torch / spconv / numpy, on CPU and CUDA; every op keeps
 the samples of a batch apart.
 """
 from typing import Dict, List, NamedTuple, Optional, Sequence
@@ -29,6 +29,7 @@ from ...geometry.roi_points import gather_roi_points
 from ..heads.group_correction_head import corner_loss, decode_roi_deltas, encode_roi_deltas
 from ..heads.sparse_cluster_head import Proposals
 from ..heads.vote_seg_head import decode_votes
+from ..task_modules.box_nms import rotated_nms
 from ..task_modules.foreground_selection import foreground_schedule, select_foreground
 from ..task_modules.instance_grouping import Clusters, group_instances
 from ..task_modules.roi_sampling import assign_rois, sample_rois, soft_cls_target
@@ -316,7 +317,6 @@ class FSD(Base3DDetector):
 
     def _refine(self, s1: Stage1, prop: Proposals, b: int) -> Proposals:
         """Second stage of one sample: refined boxes, NMS ranked by the first-stage score."""
-        from mmcv.ops import nms_rotated
         if not len(prop.boxes):
             return prop
         roi_batch = torch.full((len(prop.boxes),), b, dtype=torch.int64,
@@ -327,7 +327,6 @@ class FSD(Base3DDetector):
             return Proposals(prop.boxes[:0], prop.scores[:0], prop.labels[:0])
         boxes = decode_roi_deltas(out.reg[keep], prop.boxes[keep])
         rank = prop.scores[keep]
-        _, idx = nms_rotated(boxes[:, [0, 1, 3, 4, 6]].contiguous(), rank.contiguous(),
-                             float(self.test_cfg['rcnn_nms_thr']), labels=prop.labels[keep])
+        idx = rotated_nms(boxes, rank, float(self.test_cfg['rcnn_nms_thr']), prop.labels[keep])
         idx = idx[:self.test_cfg['max_num']]
         return Proposals(boxes[idx], out.cls[keep][idx].sigmoid(), prop.labels[keep][idx])

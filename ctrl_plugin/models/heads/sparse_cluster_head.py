@@ -139,9 +139,10 @@ class SparseClusterHead(BaseModule):
                       num_samples: int, score_thr: float = 0.1, nms_thr: Optional[float] = None,
                       max_num: int = 500) -> List[Proposals]:
         """Per sample and task: sigmoid score > ``score_thr``, decode, rotated BEV NMS at
-        ``nms_thr`` (None: none — FSD in training; 0.25 at test; ``mmcv.ops.nms_rotated``, CPU
-        and CUDA), the ``max_num`` best; tasks concatenated with their class as label."""
-        from mmcv.ops import nms_rotated
+        ``nms_thr`` (None: none — FSD in training; 0.25 at test;
+        :func:`~ctrl_plugin.models.task_modules.box_nms.rotated_nms`), the ``max_num`` best;
+        tasks concatenated with their class as label."""
+        from ..task_modules.box_nms import rotated_nms
         result = []
         for b in range(num_samples):
             sel = torch.nonzero(batch == b).flatten()
@@ -154,8 +155,7 @@ class SparseClusterHead(BaseModule):
                 box = decode_cluster_boxes(out.codes[sel[keep], t], centres[sel[keep]])
                 s = s[keep]
                 if nms_thr is not None:
-                    _, idx = nms_rotated(box[:, [0, 1, 3, 4, 6]].contiguous(), s.contiguous(),
-                                         float(nms_thr))
+                    idx = rotated_nms(box, s, float(nms_thr))
                 else:
                     idx = torch.argsort(s, descending=True)
                 idx = idx[:max_num]

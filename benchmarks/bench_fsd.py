@@ -46,6 +46,9 @@ def _cfg(config: str, seq_root: str, frame_interval: int, options: dict = None):
     cfg = load_config(config)
     if options:
         cfg.merge_from_dict(options)
+    # every k-th frame only: nothing to track
+    cfg.custom_hooks = [h for h in cfg.get('custom_hooks', [])
+                        if h.get('type') != 'BidirectionalTrackingHook']
     ds = cfg.test_dataloader.dataset
     ds.data_root = seq_root
     ds.frame_interval = frame_interval

@@ -30,7 +30,8 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, 
     for base in _bases(path):
         assert not _bases((path.parent / base).resolve()), f'{path}: more than one _base_ level'
     cfg = Config.fromfile(str(path))
-    assert 'ctrl_plugin' in cfg.custom_imports['imports']
+    if path.parent.name != '_base_' or path.name in ('default_runtime.py', 'autolabel.py'):
+        assert 'ctrl_plugin' in cfg.custom_imports['imports']  # a runnable config
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     root, _ = tiny_sequence
     if cfg.get('load_dim', 5) != 5:  # e.g. Waymo's 6 stored columns
@@ -97,6 +98,11 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, 
             if 'seq_root' in ev:
                 ev['seq_root'] = str(seq_root)
             METRICS.build(ev)
+    if 'default_hooks' in cfg:  # the shared runtime: every hook builds
+        from mmdet3d.registry import HOOKS
+        for hook in cfg.default_hooks.values():
+            HOOKS.build(hook)
+        built += 1
     assert built, f'{path} declares nothing to build'
 
 

@@ -1,9 +1,8 @@
 # FSD, CTRL's offline base detector (shared/FSD.md), on sequences in the project's format
 # (synthetic, PandaSet, converted Waymo) with past + future frames. The model numbers are the
 # released fsd_waymoD1_1x ones (the module defaults); children state what they change.
-# Geometry and the point layout are declared once here; configs/fsd/* inherit this file.
-custom_imports = dict(imports=['ctrl_plugin'], allow_failed_imports=False)
-default_scope = 'mmdet3d'
+# Geometry and the point layout are declared once here; configs/fsd/* inherit this file
+# with configs/_base_/default_runtime.py (the runtime shared with the refiner).
 
 # geometry (metres, key frame's ego frame)
 point_cloud_range = [-80.0, -80.0, -2.0, 80.0, 80.0, 4.0]      # model range (voxel grid)
@@ -96,21 +95,8 @@ param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(type='EpochBasedTrainLoop', max_epochs=max_epochs, val_interval=max_epochs)
-val_cfg = dict(type='ValLoop')
-test_cfg = dict(type='TestLoop')
 
-default_hooks = dict(timer=dict(type='IterTimerHook'),
-                     logger=dict(type='LoggerHook', interval=10),
-                     param_scheduler=dict(type='ParamSchedulerHook'),
-                     checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=2),
-                     sampler_seed=dict(type='DistSamplerSeedHook'))
 # FSD's foreground warm-up (top-k, then buffered thresholds) while training; after a test
 # run the predictions are tracked (bidirectional immortal tracker, default settings) into
 # <work_dir>/tracks/<sequence>.npz
 custom_hooks = [dict(type='FSDWarmupHook'), dict(type='BidirectionalTrackingHook')]
-env_cfg = dict(cudnn_benchmark=False, mp_cfg=dict(mp_start_method='fork', opencv_num_threads=0),
-               dist_cfg=dict(backend='nccl'))
-log_processor = dict(type='LogProcessor', window_size=10, by_epoch=True)
-log_level = 'INFO'
-load_from = None
-resume = False

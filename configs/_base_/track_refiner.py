@@ -1,7 +1,6 @@
 # CTRL track-centric refiner: model, track datasets, schedule. Geometry and data paths are
-# declared once here; dataset/model configs inherit this file (one level of _base_).
-custom_imports = dict(imports=['ctrl_plugin'], allow_failed_imports=False)
-default_scope = 'mmdet3d'
+# declared once here; dataset/model configs inherit this file with default_runtime.py (the
+# runtime shared with FSD; one level of _base_).
 
 # geometry (metres): the reference-pose space of whole tracks
 point_cloud_range = [-256.0, -256.0, -4.0, 256.0, 256.0, 8.0]
@@ -67,23 +66,10 @@ param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(type='EpochBasedTrainLoop', max_epochs=max_epochs, val_interval=max_epochs)
-val_cfg = dict(type='ValLoop')
-test_cfg = dict(type='TestLoop')
 
-default_hooks = dict(timer=dict(type='IterTimerHook'),
-                     logger=dict(type='LoggerHook', interval=10),
-                     param_scheduler=dict(type='ParamSchedulerHook'),
-                     checkpoint=dict(type='CheckpointHook', interval=1, max_keep_ckpts=2),
-                     sampler_seed=dict(type='DistSamplerSeedHook'))
-env_cfg = dict(cudnn_benchmark=False, mp_cfg=dict(mp_start_method='fork', opencv_num_threads=0),
-               dist_cfg=dict(backend='nccl'))
-log_processor = dict(type='LogProcessor', window_size=10, by_epoch=True)
 # main-process randomness (dropout, …) keyed by the iteration: a resumed run equals an
 # uninterrupted one (with the sampler above)
 custom_hooks = [dict(type='IterationSeedHook')]
-log_level = 'INFO'
-load_from = None
-resume = False
 randomness = dict(seed=0)
 
 # Track TTA (tools/test.py CONFIG CKPT --tta): the refiner runs on every view of each track and

@@ -3,7 +3,7 @@
 # torchrun --nproc_per_node 8 tools/train.py THIS_CONFIG --launcher pytorch).
 # Track databases: tools/create_track_data.py on the converted Waymo sequences and their
 # tracker output (tools/convert_sequences.py waymo ..., tools/track.py ...).
-_base_ = ['../_base_/track_refiner.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']
 
 class_names = ['Cyclist']
 data_root = 'data/waymo_ctrl/'

@@ -9,7 +9,7 @@
 # * foreground warm-up 200 iterations of top-k, buffer over 300 (FSD 4000 / 8000);
 # * schedule: 2 epochs of every 2nd bench train frame, 2 frames per step = 800 steps
 #   (about 35 min on 2 cores; FSD: 12 epochs of all Waymo frames at 16 per step).
-_base_ = ['../_base_/fsd.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 data_root = 'data/synthetic/bench/'
 train_root = data_root + 'train'

@@ -5,7 +5,7 @@
 # everything else as fsd_waymoD1_1x), 12 epochs. Data: Waymo infos converted to sequences with
 #   python tools/convert_sequences.py waymo --infos data/waymo/waymo_infos_train.pkl ...
 # 8 GPUs: torchrun --nproc_per_node 8 tools/train.py THIS_CONFIG --launcher pytorch
-_base_ = ['../_base_/fsd.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 data_root = 'data/waymo_ctrl/sequences/'
 train_dataloader = dict(dataset=dict(data_root=data_root + 'train'))

@@ -2,7 +2,7 @@
 # SimpleSparseUNet, the shapes of configs/smoke/fsd_smoke.py), started from an FSD smoke
 # checkpoint: --cfg-options model.backbone.init_cfg.checkpoint=PATH (the test suite does).
 # The backbone reads 5 track columns x, y, z, intensity, time_enc (FSD smoke's 4 + time).
-_base_ = ['../_base_/track_refiner.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']
 
 fsd_checkpoint = 'work_dirs/fsd_smoke/epoch_1.pth'
 feature_columns = [0, 1, 2, 3, 5]

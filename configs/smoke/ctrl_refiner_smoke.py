@@ -1,6 +1,6 @@
 # Smoke config: a tiny refiner, one epoch, no workers; the test suite runs
 # train -> checkpoint -> test -> metrics with it on a tiny track database.
-_base_ = ['../_base_/track_refiner.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']
 
 max_epochs = 1
 model = dict(

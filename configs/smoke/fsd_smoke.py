@@ -2,7 +2,7 @@
 # no workers; the test suite trains -> checkpoints -> tests it end to end on a tiny sequence
 # (data_root is set by the test) and starts a refiner from its checkpoint
 # (configs/smoke/ctrl_refiner_fsd_smoke.py).
-_base_ = ['../_base_/fsd.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 point_cloud_range = [-48.0, -48.0, -2.0, 48.0, 48.0, 4.0]
 data_range = point_cloud_range

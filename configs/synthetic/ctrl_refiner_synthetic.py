@@ -6,7 +6,7 @@
 # are the smoothed + rescored tracks (tools/run_main.sh PROPOSALS=smoothed_rescored), so the
 # jitter is a quarter of the paper's, and the output score keeps part of the proposal's
 # score: s_refined^0.7 * s_proposal^0.3 (score_fusion; 1.0 = the paper).
-_base_ = ['../_base_/track_refiner.py']
+_base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']
 
 max_points_per_track = 4096
 min_train_observed = 5

@@ -47,11 +47,14 @@ def run_detector(labeler, seq_root: str, out_dir: str, names: List[str],
                               launcher=labeler.launcher)
             ds = dict(cfg.test_dataloader.dataset)
             ds.update(type='SequenceFrameDataset', data_root=seq_root, sequences=pending,
-                      test_mode=True)
+                      test_mode=True, frame_interval=1)
             for key in ('ann_file', 'data_prefix'):
                 ds.pop(key, None)
             cfg.test_dataloader.dataset = ds
             cfg.test_evaluator = dict(type='DumpResults', out_file_path=results)
+            # the tracker is the next stage here, not a hook of the detector's test loop
+            cfg.custom_hooks = [h for h in cfg.get('custom_hooks') or []
+                                if h.get('type') != 'BidirectionalTrackingHook']
             run_test_loop(cfg, det['checkpoint'])
         if rank == 0:
             seqs = [read_sequence(os.path.join(seq_root, n)) for n in covered]

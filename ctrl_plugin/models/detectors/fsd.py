@@ -11,8 +11,8 @@ checkpoints start refiners) → voxel → point neck (+ offset to the voxel cent
 ``VoteSegHead`` → 0.1 m pre-voxelization → per-class foreground (warm-up by ``FSDWarmupHook``)
 → grouping of voted centres (:func:`~ctrl_plugin.models.task_modules.group_instances`) →
 ``SparseInstanceRecognition`` → ``SparseClusterHead`` (proposals; rotated BEV NMS,
-:func:`~ctrl_plugin.models.task_modules.box_nms.rotated_nms`) → ``GroupCorrectionHead`` on the points gathered in the
-enlarged proposals → per-class rotated NMS ranked by the first-stage score, output score the
+:func:`~ctrl_plugin.models.task_modules.box_nms.rotated_nms`) → ``GroupCorrectionHead`` on
+the points gathered in the enlarged proposals → per-class rotated NMS ranked by the first-stage score, output score the
 RoI head's. Every op is plain torch / spconv / numpy, on CPU and CUDA; every op keeps
 the samples of a batch apart.
 """

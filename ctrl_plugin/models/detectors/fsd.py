@@ -13,8 +13,8 @@ checkpoints start refiners) → voxel → point neck (+ offset to the voxel cent
 ``SparseInstanceRecognition`` → ``SparseClusterHead`` (proposals; rotated BEV NMS,
 :func:`~ctrl_plugin.models.task_modules.box_nms.rotated_nms`) → ``GroupCorrectionHead`` on
 the points gathered in the enlarged proposals → per-class rotated NMS ranked by the
-first-stage score, output score the RoI head's. Every op is plain torch / spconv / numpy, on CPU and CUDA; every op keeps
-the samples of a batch apart.
+first-stage score, output score the RoI head's. Every op is plain torch / spconv / numpy,
+on CPU and CUDA; every op keeps the samples of a batch apart.
 """
 from typing import Dict, List, NamedTuple, Optional, Sequence
 

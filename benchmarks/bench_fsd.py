@@ -130,7 +130,7 @@ def quality(args) -> int:
     n = sum(len(range(0, len(s.frames), args.frame_interval)) for s in sequences)
     for title, report, seconds in rows:
         extra = f'; {seconds:.0f} s for {n} frames' if seconds is not None else ''
-        print(report.table(f'{title} on every {args.frame_interval}th frame of '
+        print(report.table(f'{title} on 1 frame in {args.frame_interval} of '
                            f'{args.seq_root} ({n} frames{extra})'))
         print()
     head = f'{"L2 APH %":<44}' + ''.join(f'{c:>12}' for c in CLASSES)

@@ -57,6 +57,29 @@ def test_fsd_train_test_and_checkpoint_sharing(tmp_path):
         load_prefixed(refiner.backbone, str(ckpt), 'head.')
 
     check_autolabel_chain(root, ckpt, tmp_path)
+    check_benchmark(root, ckpt, tmp_path)
+
+
+def check_benchmark(root, ckpt, tmp_path):
+    """bench_fsd quality (FSD on every 2nd frame, scored beside a baseline directory — here
+    its own output) and speed print their tables."""
+    import contextlib
+    import io
+    bench = load_tool('bench_fsd', 'benchmarks')
+    out = tmp_path / 'bench'
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert bench.main(['quality', FSD_SMOKE, str(ckpt), '--seq-root', str(root),
+                           '--frame-interval', '2', '--out', str(out),
+                           '--baseline', f'again={out / "FSD"}']) == 0
+        rc = bench.main(['speed', FSD_SMOKE, str(ckpt), '--seq-root', str(root),
+                         '--frames', '2', '--threads', '1'])
+    text = buf.getvalue()
+    assert 'on 1 frame in 2 of' in text and '(3 frames' in text and 'L2 APH %' in text
+    rows = [line for line in text.splitlines()
+            if line.startswith(('FSD (', 'again (')) and ' of ' not in line]
+    assert len(rows) == 2 and rows[0].split()[-3:] == rows[1].split()[-3:]  # same boxes
+    assert rc in (0, 1) and 'parameters' in text and 'peak resident memory' in text
 
 
 def check_autolabel_chain(root, ckpt, tmp_path):

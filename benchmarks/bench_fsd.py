@@ -43,12 +43,11 @@ def _peak_gib() -> float:
 
 def _cfg(config: str, seq_root: str, frame_interval: int, options: dict = None):
     from ctrl_plugin.apis import load_config
+    from ctrl_plugin.apis.config import without_hooks
     cfg = load_config(config)
     if options:
         cfg.merge_from_dict(options)
-    # every k-th frame only: nothing to track
-    cfg.custom_hooks = [h for h in cfg.get('custom_hooks', [])
-                        if h.get('type') != 'BidirectionalTrackingHook']
+    without_hooks(cfg, 'BidirectionalTrackingHook')  # every k-th frame only: nothing to track
     ds = cfg.test_dataloader.dataset
     ds.data_root = seq_root
     ds.frame_interval = frame_interval

@@ -27,7 +27,7 @@ def run_detector(labeler, seq_root: str, out_dir: str, names: List[str],
     from mmengine.dist import barrier, get_dist_info
 
     from ..detection import detections_from_results
-    from .config import load_config, run_test_loop
+    from .config import load_config, run_test_loop, without_hooks
     det = labeler.settings['detector']
     summ = StageSummary('detector')
     folder = os.path.join(out_dir, 'detections')
@@ -53,8 +53,7 @@ def run_detector(labeler, seq_root: str, out_dir: str, names: List[str],
             cfg.test_dataloader.dataset = ds
             cfg.test_evaluator = dict(type='DumpResults', out_file_path=results)
             # the tracker is the next stage here, not a hook of the detector's test loop
-            cfg.custom_hooks = [h for h in cfg.get('custom_hooks') or []
-                                if h.get('type') != 'BidirectionalTrackingHook']
+            without_hooks(cfg, 'BidirectionalTrackingHook')
             run_test_loop(cfg, det['checkpoint'])
         if rank == 0:
             seqs = [read_sequence(os.path.join(seq_root, n)) for n in covered]

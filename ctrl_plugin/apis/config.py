@@ -87,6 +87,12 @@ TRAIN_VAL_KEYS = ('train_dataloader', 'train_cfg', 'optim_wrapper', 'param_sched
                   'val_dataloader', 'val_cfg', 'val_evaluator')
 
 
+def without_hooks(cfg: Config, *types: str) -> None:
+    """Remove the ``custom_hooks`` of the given types from ``cfg`` (e.g. a detector config's
+    ``BidirectionalTrackingHook`` when the caller tracks, or scores a subset of frames)."""
+    cfg.custom_hooks = [h for h in cfg.get('custom_hooks') or [] if h.get('type') not in types]
+
+
 def run_test_loop(cfg: Config, checkpoint: str) -> dict:
     """mmengine's test loop of ``cfg`` with ``checkpoint`` loaded strictly; the training and
     validation settings are dropped first (a config's training data need not exist)."""

@@ -159,12 +159,14 @@ def greedy_keep(boxes: np.ndarray, scores: np.ndarray, labels: np.ndarray,
     return keep
 
 
-def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
-    """Greedy BEV-IoU NMS; returns the kept indices in descending score order."""
+def nms_bev(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float,
+            labels: np.ndarray = None) -> np.ndarray:
+    """Greedy BEV-IoU NMS (class-wise with ``labels (N,)``); returns the kept indices in
+    descending score order (ties: lower index first)."""
     if len(boxes) == 0:
         return np.zeros(0, np.int64)
-    keep = greedy_keep(boxes, scores, np.zeros(len(boxes), np.int64),
-                       np.full(len(boxes), float(iou_threshold)))
+    labels = np.zeros(len(boxes), np.int64) if labels is None else np.asarray(labels)
+    keep = greedy_keep(boxes, scores, labels, np.full(len(boxes), float(iou_threshold)))
     order = np.argsort(-np.asarray(scores), kind='stable')
     return order[keep[order]]
 

@@ -81,7 +81,7 @@ class TrackSparseUNet(BaseModule):
             raise ValueError('TrackSparseUNet: out_channels=None needs unet=dict(type=...)')
         if len(decoder_channels) != len(encoder_channels):
             raise ValueError('decoder_channels needs one stage per encoder stage')
-        self.unet = None
+        self.unet = self.voxel_encoder = None
         self.input_conv = _block(in_channels, base_channels, 'subm0')
         self.down = nn.ModuleList()
         self.enc = nn.ModuleList()
@@ -160,30 +160,26 @@ class TrackSparseUNet(BaseModule):
         if self.unet is None:
             raise ValueError('TrackSparseUNet.forward_voxels needs the module built with '
                              'unet=dict(type=...)')
+        return self._voxel_features(points[:, :3], points, batch, batch_size)
+
+    def _voxel_features(self, xyz: torch.Tensor, features: torch.Tensor, batch: torch.Tensor,
+                        batch_size: int) -> VoxelFeatures:
+        """Voxelise (voxel encoder, or the mean of ``features`` per voxel) and run the UNet
+        (``unet``, or the built-in stages)."""
         if self.voxel_encoder is not None:
-            vox = self.voxel_encoder(points, batch)
+            vox = self.voxel_encoder(features, batch)
         else:
-            vox = voxelize(points[:, :3], points, batch, self.voxel_size, self.point_cloud_range)
+            vox = voxelize(xyz, features, batch, self.voxel_size, self.point_cloud_range)
         if vox.features.shape[0] == 0:
-            return VoxelFeatures(points.new_zeros((0, self.unet.out_channels)), vox.coords,
-                                 vox.point_voxel)
-        feats = self.unet(vox.features, vox.coords, batch_size, vox.spatial_shape)
+            width = self.unet.out_channels if self.unet is not None else self.out.in_features
+            return VoxelFeatures(features.new_zeros((0, width)), vox.coords, vox.point_voxel)
+        if self.unet is not None:
+            feats = self.unet(vox.features, vox.coords, batch_size, vox.spatial_shape)
+        else:
+            feats = self._builtin_unet(vox, batch_size)
         return VoxelFeatures(feats, vox.coords, vox.point_voxel)
 
-    def forward(self, xyz: torch.Tensor, features: torch.Tensor, batch: torch.Tensor,
-                batch_size: int) -> torch.Tensor:
-        """Per-point features ``(P, out_channels)`` (zeros for points outside the range);
-        ``features`` hold x, y, z first when a voxel encoder is used."""
-        if self.unet is not None:
-            vox = self.forward_voxels(features, batch, batch_size)
-            out = features.new_zeros((features.shape[0], self.out_channels))
-            inside = vox.point_voxel >= 0
-            if vox.features.shape[0]:
-                out[inside] = self.out(vox.features)[vox.point_voxel[inside]]
-            return out
-        vox = voxelize(xyz, features, batch, self.voxel_size, self.point_cloud_range)
-        if vox.features.shape[0] == 0:
-            return xyz.new_zeros((xyz.shape[0], self.out_channels))
+    def _builtin_unet(self, vox, batch_size: int) -> torch.Tensor:
         x = spconv.SparseConvTensor(vox.features, vox.coords, vox.spatial_shape, batch_size)
         x = self.input_conv(x)
         skips = []
@@ -200,8 +196,15 @@ class TrackSparseUNet(BaseModule):
             lat = self.lateral[j](skips[level])
             x = x.replace_feature(torch.cat([x.features, lat.features], dim=1))
             x = self.merge[j](x)
-        voxel_feats = self.out(x.features)
-        out = voxel_feats.new_zeros((xyz.shape[0], self.out_channels))
+        return x.features
+
+    def forward(self, xyz: torch.Tensor, features: torch.Tensor, batch: torch.Tensor,
+                batch_size: int) -> torch.Tensor:
+        """Per-point features ``(P, out_channels)`` (zeros for points outside the range);
+        ``features`` hold x, y, z first when a voxel encoder is used."""
+        vox = self._voxel_features(xyz, features, batch, batch_size)
+        out = features.new_zeros((features.shape[0], self.out_channels))
         inside = vox.point_voxel >= 0
-        out[inside] = voxel_feats[vox.point_voxel[inside]]
+        if vox.features.shape[0]:
+            out[inside] = self.out(vox.features)[vox.point_voxel[inside]]
         return out

@@ -197,9 +197,8 @@ class FSD(Base3DDetector):
 
     def _proposals(self, s1: Stage1, num_samples: int, training: bool) -> List[Proposals]:
         cfg = self.train_cfg if training else self.test_cfg
-        out = type(s1.head_out)(s1.head_out.scores.detach(), s1.head_out.codes.detach())
         return self.cluster_head.get_proposals(
-            out, s1.clusters.centres, s1.clusters.batch, num_samples, cfg['score_thr'],
+            s1.head_out, s1.clusters.centres, s1.clusters.batch, num_samples, cfg['score_thr'],
             None if training else cfg['nms_thr'], cfg['max_num'])
 
     # ------------------------------------------------------------------ second stage
@@ -303,8 +302,7 @@ class FSD(Base3DDetector):
         points = batch_inputs_dict['points']
         s1 = self.extract_feat(batch_inputs_dict)
         props = self._proposals(s1, len(points), training=False)
-        results = [self._refine(s1, p, b) if self.roi_head is not None else p
-                   for b, p in enumerate(props)]
+        results = self._refine(s1, props) if self.roi_head is not None else props
         out = []
         for r, ds in zip(results, batch_data_samples):
             inst = InstanceData()
@@ -315,18 +313,22 @@ class FSD(Base3DDetector):
             out.append(inst)
         return self.add_pred_to_datasample(batch_data_samples, out)
 
-    def _refine(self, s1: Stage1, prop: Proposals, b: int) -> Proposals:
-        """Second stage of one sample: refined boxes, NMS ranked by the first-stage score."""
-        if not len(prop.boxes):
-            return prop
-        roi_batch = torch.full((len(prop.boxes),), b, dtype=torch.int64,
-                               device=prop.boxes.device)
-        out = self._run_roi_head(s1, prop.boxes, roi_batch)
-        keep = torch.nonzero(out.non_empty).flatten()
-        if not len(keep):
-            return Proposals(prop.boxes[:0], prop.scores[:0], prop.labels[:0])
-        boxes = decode_roi_deltas(out.reg[keep], prop.boxes[keep])
-        rank = prop.scores[keep]
-        idx = rotated_nms(boxes, rank, float(self.test_cfg['rcnn_nms_thr']), prop.labels[keep])
-        idx = idx[:self.test_cfg['max_num']]
-        return Proposals(boxes[idx], out.cls[keep][idx].sigmoid(), prop.labels[keep][idx])
+    def _refine(self, s1: Stage1, props: List[Proposals]) -> List[Proposals]:
+        """Second stage of the batch (one RoI-head pass over every sample's proposals):
+        refined boxes per sample, NMS ranked by the first-stage score."""
+        rois = torch.cat([p.boxes for p in props])
+        roi_batch = torch.cat([torch.full((len(p.boxes),), b, dtype=torch.int64,
+                                          device=rois.device) for b, p in enumerate(props)])
+        if not len(rois):
+            return props
+        out = self._run_roi_head(s1, rois, roi_batch)
+        scores, labels = torch.cat([p.scores for p in props]), torch.cat([p.labels for p in props])
+        result = []
+        for b in range(len(props)):
+            keep = torch.nonzero((roi_batch == b) & out.non_empty).flatten()
+            boxes = decode_roi_deltas(out.reg[keep], rois[keep])
+            idx = rotated_nms(boxes, scores[keep], float(self.test_cfg['rcnn_nms_thr']),
+                              labels[keep])[:self.test_cfg['max_num']]
+            result.append(Proposals(boxes[idx], out.cls[keep][idx].sigmoid(),
+                                    labels[keep][idx]))
+        return result

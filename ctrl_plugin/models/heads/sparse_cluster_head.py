@@ -135,13 +135,15 @@ class SparseClusterHead(BaseModule):
                                                       avg_factor=n) if pos.any() else zero
         return losses
 
+    @torch.no_grad()
     def get_proposals(self, out: ClusterHeadOutput, centres: torch.Tensor, batch: torch.Tensor,
                       num_samples: int, score_thr: float = 0.1, nms_thr: Optional[float] = None,
                       max_num: int = 500) -> List[Proposals]:
         """Per sample and task: sigmoid score > ``score_thr``, decode, rotated BEV NMS at
         ``nms_thr`` (None: none — FSD in training; 0.25 at test;
         :func:`~ctrl_plugin.models.task_modules.box_nms.rotated_nms`), the ``max_num`` best;
-        tasks concatenated with their class as label."""
+        tasks concatenated with their class as label (no gradient: proposals are inputs
+        of the second stage)."""
         from ..task_modules.box_nms import rotated_nms
         result = []
         for b in range(num_samples):

@@ -1,7 +1,7 @@
 """Post-processing (issue 12): Track TTA, empty-box removal and TCO against the refined tracks.
 
 From the metric JSONs of ``tools/evaluate.py --json`` and the stats JSONs of
-``tools/postprocess.py --json`` (the main job writes them, ``tools/run_main.sh``)::
+``tools/postprocess.py --json`` (``benchmarks/run_all_stages.sh`` writes them)::
 
     python benchmarks/bench_postprocess.py --refined W/refined/val_eval.json \
         --tta W/refined_tta/val_eval.json --empty W/post_empty/val_eval.json \

@@ -10,6 +10,10 @@ Examples::
     torchrun --nproc_per_node 2 tools/autolabel.py CONFIG --seq-root SEQS --out OUT \
         --launcher pytorch          # sequences sharded by rank, the refiner on every rank
 
+    python tools/autolabel.py CONFIG --seq-root SEQS --out OUT --train-root LABELLED
+        # first trains the models the config names that do not exist yet (detector,
+        # rescorer, refiner) on the labelled sequences, then labels SEQS
+
 ``--seq-root`` holds sequences in the project's format (convert PandaSet / mmdet3d Waymo infos
 with tools/convert_sequences.py). ``--resume`` keeps every finished (stage, sequence) output
 whose recorded key still matches (config, upstream outputs) and redoes the rest. A sequence
@@ -34,6 +38,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--workers', type=positive_int, default=1,
                         help='processes for the per-sequence stages')
     parser.add_argument('--strict', action='store_true', help='fail on the first bad sequence')
+    parser.add_argument('--train-root', help='labelled sequences to train the models the '
+                        'config names but that do not exist yet (before labelling)')
     return parse_runner_args(parser, argv)
 
 
@@ -47,10 +53,14 @@ def main(argv=None) -> int:
     if args.cfg_options:
         cfg.merge_from_dict(args.cfg_options)
     try:
-        labeler = AutoLabeler(cfg, launcher=args.launcher, workers=args.workers)
+        labeler = AutoLabeler(cfg, launcher=args.launcher, workers=args.workers,
+                              train_root=args.train_root)
     except ValueError as err:
         raise SystemExit(f'{args.config}: {err}') from None
     result = labeler.run(args.seq_root, args.out, resume=args.resume, strict=args.strict)
+    if result.quality:
+        print(f'[autolabel] quality of every stage on {args.seq_root}:')
+        print(result.quality)
     if result.report:
         print(f'[autolabel] report: {result.report} (and report.html)')
     return 1 if result.errors else 0

@@ -27,7 +27,7 @@ import pickle
 import sys
 
 from ctrl_plugin.data import read_sequence
-from ctrl_plugin.postprocess import TrackRescorer, track_labels
+from ctrl_plugin.postprocess import TrackRescorer, crossfit_rescore, track_labels
 from ctrl_plugin.structures import TrackSet
 from ctrl_plugin.utils.io import atomic_write
 
@@ -51,9 +51,7 @@ def _labelled(args):
     return sets, labels
 
 
-def _save_model(sets, labels, combine: str, path: str) -> None:
-    """Fit on every given sequence and write the model."""
-    model = TrackRescorer(combine=combine).fit([ts for _, ts in sets], labels)
+def _write_model(model: TrackRescorer, labels, path: str) -> None:
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with atomic_write(path, 'wb') as fh:
         pickle.dump(model, fh)
@@ -62,25 +60,28 @@ def _save_model(sets, labels, combine: str, path: str) -> None:
     print(f'rescorer: {n} training tracks ({pos} real objects) -> {path}')
 
 
+def _save_model(sets, labels, combine: str, path: str) -> None:
+    """Fit on every given sequence and write the model."""
+    _write_model(TrackRescorer(combine=combine).fit([ts for _, ts in sets], labels), labels,
+                 path)
+
+
 def crossfit(args) -> int:
     """``crossfit``: each fold of sequences rescored by a model fitted on the other folds;
-    with ``--model`` also the model fitted on all of them (as ``fit``, labels computed once)."""
+    with ``--model`` also the model fitted on all of them (labels computed once)."""
     sets, labels = _labelled(args)
-    if not 2 <= args.folds <= len(sets):
-        raise SystemExit(f'--folds must be in [2, {len(sets)}] (the number of sequences), '
-                         f'got {args.folds}')
+    try:
+        fit = crossfit_rescore([ts for _, ts in sets], labels, folds=args.folds,
+                               combine=args.combine)
+    except ValueError as err:
+        raise SystemExit(f'--folds: {err}') from None
     os.makedirs(args.out, exist_ok=True)
-    for fold in range(args.folds):
-        held = [k for k in range(len(sets)) if k % args.folds == fold]
-        rest = [k for k in range(len(sets)) if k % args.folds != fold]
-        model = TrackRescorer(combine=args.combine).fit([sets[k][1] for k in rest],
-                                                        [labels[k] for k in rest])
-        for k in held:
-            model.rescore(sets[k][1]).save(os.path.join(args.out, sets[k][0]))
+    for (name, _), ts in zip(sets, fit.rescored):
+        ts.save(os.path.join(args.out, name))
     print(f'cross-fitted rescoring of {len(sets)} TrackSet(s) ({args.folds} folds) into '
           f'{args.out}')
     if args.model:
-        _save_model(sets, labels, args.combine, args.model)
+        _write_model(fit.model, labels, args.model)
     return 0
 
 

@@ -1,29 +1,24 @@
 #!/usr/bin/env bash
 # README command #1: set up the environment (idempotent) and run the main job on the embedded
-# default. Stages, end to end:
+# default — the synthetic benchmark, then the real PandaSet sequence, through the one-command
+# auto-labeller (tools/autolabel.py). Stages:
 #   1. real data: convert PandaSet seq 002 into the project's format, statistics, BEV pictures,
 #      and a pass through the mmdet3d dataset pipeline;
 #   2. the synthetic benchmark: generate (or reuse) the `bench` preset (train / val / test);
-#   3. per split: simulated base detections (DETECTOR preset, default waymo_offline_v2),
-#      bidirectional immortal tracking, the points-free baselines (temporal smoothing; the
-#      rescoring classifier fitted on the train split's tracks; smoothing of the rescored
-#      tracks) and the track databases of the refiner's proposals; val and test are scored;
-#   4. train the track-centric refiner on the train split (configs/synthetic/
-#      ctrl_refiner_synthetic.py; reused when its final checkpoint exists, REFINER_RETRAIN=1
-#      trains again);
-#   5. per evaluation split (val, then test): refine; post-process (issue 12): refine again
-#      with Track TTA (double flip), remove empty boxes, TCO automatic and with one GT box per
-#      track (the semi-automatic setting); one all-stages table, the refiner's quality
-#      targets and the post-processing targets (benchmarks/bench_postprocess.py);
-#   6. the refiner's speed benchmark.
-# Val is for choosing; test is reported. BENCH=bench_v1 DETECTOR=waymo_offline reproduces the
-# v1 world and detector (WORK=work_dirs/main/waymo_offline_tracks);
-# PROPOSALS chooses the refiner's proposals (the tracks its databases are built from):
-# smoothed_rescored (default: the best points-free baseline, smoothing of the rescored
-# tracks; the train split's tracks are rescored by 2-fold cross-fitting), smoothed, or
-# tracks (the raw tracker output, as the paper). TRACKER=paper tracks with the paper's
-# settings (PAPER_SETTINGS; work dir suffix _paper_tracker) instead of the issue-15 defaults.
-# The refiner checkpoint is reused only when it was trained on the same train proposals.
+#   3. bench val through tools/autolabel.py with --train-root bench/train: the models the
+#      config names but that do not exist yet are trained first on the train split (the
+#      rescorer; the refiner on the train tracks' cross-fitted rescored + smoothed proposals;
+#      with DETECTOR=fsd also FSD itself), then val is labelled (detector → tracker →
+#      proposals → refiner + Track TTA → empty-box removal → TCO → exports → report) and
+#      every stage is scored against its GT (the all-stages table, with the points-free
+#      baselines);
+#   4. bench test the same way (the models exist now: nothing is trained);
+#   5. PandaSet 002 with the models trained on the synthetic bench (the domain gap).
+# Val is for choosing; test is reported. Every step resumes (--resume): a second run redoes
+# only what changed. DETECTOR=simulated (default: the simulated detector v2,
+# configs/autolabel/autolabel_synthetic.py) or fsd (FSD trained on the bench first,
+# configs/autolabel/autolabel_synthetic_fsd.py; hours on 2 cores, see README "FSD").
+# The stage-by-stage benchmark with its ablations and targets: benchmarks/run_all_stages.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install.sh
@@ -32,138 +27,38 @@ PANDASET=${PANDASET:-../shared/data/pandaset_002}
 OUT=${OUT:-data/sequences}
 SYNTH=${SYNTH:-data/synthetic}
 BENCH=${BENCH:-bench}
-DETECTOR=${DETECTOR:-waymo_offline_v2}
-PROPOSALS=${PROPOSALS:-smoothed_rescored}
-TRACKER=${TRACKER:-default}
-case "$TRACKER" in default|paper) ;;
-  *) echo "TRACKER must be default (the issue-15 settings) or paper"; exit 2;; esac
-case "$PROPOSALS" in tracks|smoothed|smoothed_rescored) ;;
-  *) echo "PROPOSALS must be tracks, smoothed or smoothed_rescored"; exit 2;; esac
-WORK=${WORK:-work_dirs/main/${DETECTOR}_$PROPOSALS}
-[ "$BENCH" = bench ] || WORK=${WORK}_$BENCH
-[ "$TRACKER" = default ] || WORK=${WORK}_${TRACKER}_tracker
+DETECTOR=${DETECTOR:-simulated}
+case "$DETECTOR" in
+  simulated) CONFIG=${CONFIG:-configs/autolabel/autolabel_synthetic.py};;
+  fsd) CONFIG=${CONFIG:-configs/autolabel/autolabel_synthetic_fsd.py};;
+  *) echo "DETECTOR must be simulated or fsd"; exit 2;;
+esac
+WORK=${WORK:-work_dirs/main/$DETECTOR}
 PY=.venv/bin/python
+T0=$SECONDS
 if [ -f "$PANDASET/poses.npz" ]; then
-  echo "[main] 1/6 converting $PANDASET -> $OUT"
+  echo "[main] 1/5 converting $PANDASET -> $OUT"
   $PY tools/convert_sequences.py pandaset "$PANDASET" --out "$OUT"
-  echo "[main] statistics and BEV pictures -> $WORK"
-  $PY tools/inspect_sequences.py "$OUT" --bev-dir "$WORK" --frames 0 38 75 \
-    --json "$WORK/statistics.json"
+  echo "[main] statistics and BEV pictures -> $WORK/pandaset_input"
+  $PY tools/inspect_sequences.py "$OUT" --bev-dir "$WORK/pandaset_input" --frames 0 38 75 \
+    --json "$WORK/pandaset_input/statistics.json"
   echo "[main] mmdet3d dataset check (SequenceFrameDataset through the registry)"
   $PY tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py --data-root "$OUT"
 else
-  echo "[main] 1/6 skipped: no PandaSet sequence at $PANDASET (set PANDASET=...)"
+  echo "[main] 1/5 skipped: no PandaSet sequence at $PANDASET (set PANDASET=...)"
 fi
-echo "[main] 2/6 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
+echo "[main] 2/5 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
 $PY tools/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
-for SPLIT in train val test; do
-  echo "[main] 3/6 $SPLIT split: $DETECTOR detections, tracks, track databases -> $WORK/*/$SPLIT"
-  $PY tools/simulate_detections.py "$SYNTH/$BENCH/$SPLIT" --out "$WORK/dets/$SPLIT" \
-    --preset "$DETECTOR"
-  $PY tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/$BENCH/$SPLIT" \
-    --out "$WORK/tracks/$SPLIT" --workers 2 --overwrite --settings "$TRACKER"
-  $PY tools/smooth_tracks.py "$WORK/tracks/$SPLIT" --out "$WORK/smoothed/$SPLIT"
-  if [ "$SPLIT" = train ]; then
-    $PY tools/rescore_tracks.py crossfit "$WORK/tracks/train" \
-      --seq-root "$SYNTH/$BENCH/train" --out "$WORK/rescored/train" --model "$WORK/rescorer.pkl"
-  else
-    $PY tools/rescore_tracks.py apply "$WORK/tracks/$SPLIT" --model "$WORK/rescorer.pkl" \
-      --out "$WORK/rescored/$SPLIT"
-  fi
-  $PY tools/smooth_tracks.py "$WORK/rescored/$SPLIT" --out "$WORK/smoothed_rescored/$SPLIT"
-  $PY tools/create_track_data.py --seq-root "$SYNTH/$BENCH/$SPLIT" \
-    --tracks "$WORK/$PROPOSALS/$SPLIT" --out "$WORK/trackdata/$SPLIT" --split "$SPLIT" \
-    --workers 2 --overwrite
-  if [ "$SPLIT" != train ]; then
-    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/dets/$SPLIT" \
-      --json "$WORK/dets/${SPLIT}_eval.json" --title "$DETECTOR base detections, bench $SPLIT"
-    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/tracks/$SPLIT" \
-      --json "$WORK/tracks/${SPLIT}_eval.json" --title "bidirectional tracks, bench $SPLIT"
-  fi
-done
-$PY benchmarks/bench_trackdata.py --seq "$SYNTH/$BENCH/val/synth_01001" \
-  --tracks "$WORK/tracks/val/synth_01001.npz" --manifest "$WORK/trackdata/val/manifest.json" \
-  --max-tracks 500 \
-  || echo "[main] (track-database build-speed target missed; see the table above)"
-CONFIG=configs/synthetic/ctrl_refiner_synthetic.py
-REFINER="$WORK/refiner"
-EPOCHS=$($PY -c "from mmengine.config import Config; print(Config.fromfile('$CONFIG').train_cfg.max_epochs)")
-CKPT="$REFINER/epoch_$EPOCHS.pth"
-paths() {  # --cfg-options of the refiner for evaluation split $1
-  echo train_dataloader.dataset.ann_file="$WORK/trackdata/train/manifest.json" \
-    val_dataloader.dataset.ann_file="$WORK/trackdata/val/manifest.json" \
-    test_dataloader.dataset.ann_file="$WORK/trackdata/$1/manifest.json" \
-    val_evaluator.seq_root="$SYNTH/$BENCH/val" test_evaluator.seq_root="$SYNTH/$BENCH/$1"
-}
-# the checkpoint is reused only if it was trained on the same proposals (their files' bytes)
-TRAIN_KEY=$(cat "$WORK/$PROPOSALS/train"/*.npz | sha256sum | cut -c1-16)
-if [ -f "$CKPT" ] && [ "${REFINER_RETRAIN:-0}" != 1 ] \
-    && [ "$(cat "$REFINER/trained_on" 2>/dev/null)" = "$TRAIN_KEY" ]; then
-  echo "[main] 4/6 refiner: reusing $CKPT (trained on these proposals; REFINER_RETRAIN=1 to train again)"
-else
-  echo "[main] 4/6 training the refiner ($CONFIG, $EPOCHS epochs) -> $REFINER"
-  # shellcheck disable=SC2046
-  OMP_NUM_THREADS=2 $PY tools/train.py "$CONFIG" --work-dir "$REFINER" \
-    --cfg-options $(paths val) train_cfg.val_interval=$((EPOCHS + 1))
-  echo "$TRAIN_KEY" > "$REFINER/trained_on"
-fi
 for SPLIT in val test; do
-  echo "[main] 5/6 $SPLIT split: refine, score every stage, table -> $WORK/*/$SPLIT"
-  T0=$SECONDS
-  # shellcheck disable=SC2046
-  OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" \
-    --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined/$SPLIT"
-  REFINE_S=$((SECONDS - T0))
-  echo "[main] 5/6 $SPLIT split: Track TTA (4 views), empty-box removal, TCO -> $WORK/post_*/$SPLIT"
-  T0=$SECONDS
-  # shellcheck disable=SC2046
-  OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" --tta \
-    --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined_tta/$SPLIT"
-  echo "{\"refine_s\": $REFINE_S, \"tta_s\": $((SECONDS - T0))}" > "$WORK/refined_tta/${SPLIT}_time.json"
-  SEQS="$SYNTH/$BENCH/$SPLIT"
-  $PY tools/postprocess.py "$WORK/refined_tta/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
-    --steps empty --out "$WORK/post_empty/$SPLIT" --json "$WORK/post_empty/${SPLIT}_stats.json"
-  $PY tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
-    --steps tco --out "$WORK/post_tco/$SPLIT" --json "$WORK/post_tco/${SPLIT}_stats.json"
-  $PY tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
-    --steps tco --gt-base --out "$WORK/post_tco_gt/$SPLIT" \
-    --json "$WORK/post_tco_gt/${SPLIT}_stats.json"
-  for STAGE in refined smoothed rescored smoothed_rescored refined_tta post_empty post_tco \
-      post_tco_gt; do
-    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/$STAGE/$SPLIT" \
-      --json "$WORK/$STAGE/${SPLIT}_eval.json" --title "$STAGE, bench $SPLIT" >/dev/null
-  done
-  $PY tools/compare_results.py --reference tracks \
-    --title "synthetic bench $SPLIT, detector $DETECTOR, proposals $PROPOSALS: every stage (AP/APH %, T-FN/H-FP/H-TP %, MOTA %)" \
-    --stage "base detections=$WORK/dets/${SPLIT}_eval.json" \
-    --stage "tracks=$WORK/tracks/${SPLIT}_eval.json" \
-    --stage "smoothing=$WORK/smoothed/${SPLIT}_eval.json" \
-    --stage "rescoring=$WORK/rescored/${SPLIT}_eval.json" \
-    --stage "smoothing + rescoring=$WORK/smoothed_rescored/${SPLIT}_eval.json" \
-    --stage "refined=$WORK/refined/${SPLIT}_eval.json" \
-    --stage "+ TTA=$WORK/refined_tta/${SPLIT}_eval.json" \
-    --stage "+ empty removal=$WORK/post_empty/${SPLIT}_eval.json" \
-    --stage "+ TCO (auto)=$WORK/post_tco/${SPLIT}_eval.json" \
-    --stage "+ TCO (one GT box)=$WORK/post_tco_gt/${SPLIT}_eval.json" \
-    | tee "$WORK/table_$SPLIT.txt"
-  echo "[main] refiner targets on $SPLIT (they are stated for test)"
-  $PY benchmarks/bench_refiner.py quality --tracks "$WORK/tracks/${SPLIT}_eval.json" \
-    --refined "$WORK/refined/${SPLIT}_eval.json" \
-    --baseline "smoothing=$WORK/smoothed/${SPLIT}_eval.json" \
-    --baseline "rescoring=$WORK/rescored/${SPLIT}_eval.json" \
-    --baseline "smoothing + rescoring=$WORK/smoothed_rescored/${SPLIT}_eval.json" \
-    | tail -4 || echo "[main] (refiner quality targets missed on $SPLIT; see above)"
-  echo "[main] post-processing targets on $SPLIT"
-  $PY benchmarks/bench_postprocess.py --refined "$WORK/refined/${SPLIT}_eval.json" \
-    --tta "$WORK/refined_tta/${SPLIT}_eval.json" --empty "$WORK/post_empty/${SPLIT}_eval.json" \
-    --tco-auto "$WORK/post_tco/${SPLIT}_eval.json" \
-    --tco-gt "$WORK/post_tco_gt/${SPLIT}_eval.json" \
-    --tco-stats "$WORK/post_tco/${SPLIT}_stats.json" \
-    --tta-time "$WORK/refined_tta/${SPLIT}_time.json" | tee "$WORK/post_$SPLIT.txt" \
-    || echo "[main] (post-processing targets missed on $SPLIT; see above)"
+  echo "[main] $([ $SPLIT = val ] && echo 3 || echo 4)/5 bench $SPLIT through $CONFIG" \
+    "(models trained on bench train when missing) -> $WORK/$SPLIT"
+  OMP_NUM_THREADS=2 $PY tools/autolabel.py "$CONFIG" --seq-root "$SYNTH/$BENCH/$SPLIT" \
+    --out "$WORK/$SPLIT" --train-root "$SYNTH/$BENCH/train" --resume --workers 2
 done
-echo "[main] 6/6 refiner speed"
-$PY benchmarks/bench_refiner.py speed "$CONFIG" "$CKPT" \
-  --manifest "$WORK/trackdata/val/manifest.json" --sequence synth_01001 --threads 2 \
-  || echo "[main] (refiner speed target missed; see the table above)"
-echo "[main] done: tables in $WORK/table_val.txt and $WORK/table_test.txt"
+if [ -f "$PANDASET/poses.npz" ]; then
+  echo "[main] 5/5 PandaSet 002 with the models trained on the synthetic bench -> $WORK/pandaset"
+  OMP_NUM_THREADS=2 $PY tools/autolabel.py "$CONFIG" --seq-root "$OUT" --out "$WORK/pandaset" \
+    --resume --workers 2
+fi
+echo "[main] done in $(((SECONDS - T0) / 60)) min $(((SECONDS - T0) % 60)) s (after set-up):" \
+  "tables in $WORK/{val,test,pandaset}/quality.txt, reports $WORK/{val,test,pandaset}/report.html"

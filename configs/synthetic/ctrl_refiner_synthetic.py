@@ -3,7 +3,8 @@
 # proposal, and our TrackTemporalContext in the head. Training uses the tracks with >= 5
 # observed proposals plus 30 % of the others (the negatives the classifier must learn to
 # reject), 3 epochs. Recipe chosen on bench val with detector v2 (issue 11): the proposals
-# are the smoothed + rescored tracks (tools/run_main.sh PROPOSALS=smoothed_rescored), so the
+# are the smoothed + rescored tracks (benchmarks/run_all_stages.sh PROPOSALS=smoothed_rescored;
+# the main job trains it the same way through tools/autolabel.py --train-root), so the
 # jitter is a quarter of the paper's, and the output score keeps part of the proposal's
 # score: s_refined^0.7 * s_proposal^0.3 (score_fusion; 1.0 = the paper).
 _base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']

@@ -7,7 +7,9 @@ pictures of ``report.bev_frames`` frames before (proposals) and after refinement
 post-processing (tracks coloured by id; GT solid when present; ego frame, metres) and the
 stacked shapes of a few of its longest vehicle tracks (box coordinates). When every frame has
 GT, the all-stages table (L2 3D APH, T-FN, H-TP, MOTA per class; our evaluator, the official
-Waymo semantics) is added.
+Waymo semantics) is added, with the points-free baselines the proposals combine (tracks
+smoothed, tracks rescored) when they combine both; ``result.quality`` and ``quality.txt`` keep it as
+a text table (all metrics, :func:`~ctrl_plugin.evaluation.functional.stage_table`).
 """
 import base64
 import html
@@ -29,12 +31,26 @@ def _stage_table(result) -> tuple:
     return head, rows
 
 
-def _quality_table(seqs: List[Sequence], out_dir: str) -> tuple:
-    """All stages scored against the GT (the sequences must carry GT in every frame)."""
+def _baselines(proposals: dict) -> list:
+    """``(title, fn(TrackSet) -> TrackSet)`` of the points-free baselines that are one
+    part of proposals made of both rescoring and smoothing (each alone, from the tracks)."""
+    if not (proposals.get('rescorer') and proposals.get('smoothing_window')):
+        return []
+    from .autolabel_stages import proposals as make
+    return [('tracks smoothed (baseline)', lambda ts: make(
+                ts, dict(smoothing_window=proposals['smoothing_window']))),
+            ('tracks rescored (baseline)', lambda ts: make(
+                ts, dict(rescorer=proposals['rescorer'])))]
+
+
+def _quality_table(seqs: List[Sequence], out_dir: str, proposals: dict) -> tuple:
+    """All stages scored against the GT (the sequences must carry GT in every frame), and
+    the points-free baselines the proposals combine (:func:`_baselines`) after the tracks."""
     from ..evaluation.functional import (
         detections_eval_set,
         evaluate_all,
         gt_eval_set,
+        stage_table,
         trackset_eval_set,
     )
     gt = gt_eval_set(seqs)
@@ -49,9 +65,13 @@ def _quality_table(seqs: List[Sequence], out_dir: str) -> tuple:
             pred = detections_eval_set(seqs, [SequenceDetections.load(p) for p in paths])
             rep = evaluate_all(gt, pred, with_mot=False)
         else:
-            rep = evaluate_all(gt, trackset_eval_set(seqs, [TrackSet.load(p) for p in paths]),
-                               with_mot=True)
+            sets = [TrackSet.load(p) for p in paths]
+            rep = evaluate_all(gt, trackset_eval_set(seqs, sets), with_mot=True)
         reports.append((title, rep))
+        if folder == 'tracks':
+            for name, fn in _baselines(proposals):
+                reports.append((name, evaluate_all(gt, trackset_eval_set(
+                    seqs, [fn(ts) for ts in sets]), with_mot=True)))
     for c in ('Car', 'Pedestrian', 'Cyclist'):
         for title, rep in reports:
             ins = rep.inspection.get(c)
@@ -60,7 +80,10 @@ def _quality_table(seqs: List[Sequence], out_dir: str) -> tuple:
             mot = rep.mot.get(c) if rep.mot else None
             rows.append([c, title, f'{100 * rep.det_3d.aph[(c, 2)]:.2f}', f'{ins.t_fn_pct:.2f}',
                          f'{ins.h_tp_pct:.2f}', 'n/a' if mot is None else f'{100 * mot.mota:.2f}'])
-    return head, rows
+    text = stage_table([(title, rep.flat()) for title, rep in reports], reference='proposals',
+                       title='every stage against the GT (ΔL2 APH: against the proposals, '
+                       'the refiner\'s input)')
+    return head, rows, text
 
 
 def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int) -> list:
@@ -124,8 +147,10 @@ def write_report(labeler, seqs: List[Sequence], out_dir: str, result) -> str:
         blocks += [('h2', 'Failed sequences (skipped)'),
                    ('table', ['sequence', 'error'], [[k, v] for k, v in result.errors.items()])]
     if seqs and all(f.gt is not None for q in seqs for f in q.frames):
-        blocks += [('h2', 'Quality against the GT (LEVEL_2)'), ('table',) + _quality_table(
-            seqs, out_dir)]
+        head, rows, result.quality = _quality_table(seqs, out_dir, s['proposals'])
+        with open(os.path.join(out_dir, 'quality.txt'), 'w') as fh:
+            fh.write(result.quality + '\n')
+        blocks += [('h2', 'Quality against the GT (LEVEL_2)'), ('table', head, rows)]
     folder = 'proposals'
     for seq in seqs[:int(opts['max_sequences'])]:
         blocks.append(('h2', f'Sequence {seq.name}'))

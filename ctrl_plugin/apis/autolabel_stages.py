@@ -36,7 +36,8 @@ def check_detector_cfg(cfg: dict) -> dict:
     ``simulated``: optional ``preset`` and ``seed``; ``directory``: ``path`` of
     ``<sequence>.npz`` detection files; ``results``: ``path`` of an mmdet3d ``DumpResults``
     pickle; ``mmdet3d``: ``config`` and ``checkpoint`` of any mmdet3d detector (run in
-    mmengine's test loop, :mod:`.autolabel_detector`), optional ``cfg_options``. Raises
+    mmengine's test loop, :mod:`.autolabel_detector`; a missing checkpoint is trained with
+    ``train_root``, :mod:`.autolabel_training`), optional ``cfg_options``. Raises
     ``ValueError`` naming the field."""
     cfg = dict(cfg or {})
     kind = cfg.get('type')
@@ -49,9 +50,11 @@ def check_detector_cfg(cfg: dict) -> dict:
     if kind == 'results' and not os.path.isfile(cfg['path']):
         raise ValueError(f'detector.path: no results file {cfg["path"]}')
     if kind == 'mmdet3d':
-        for k in ('config', 'checkpoint'):
-            if not cfg.get(k) or not os.path.isfile(cfg[k]):
-                raise ValueError(f'detector.{k}: no file {cfg.get(k)!r}')
+        if not cfg.get('config') or not os.path.isfile(cfg['config']):
+            raise ValueError(f'detector.config: no file {cfg.get("config")!r}')
+        if not cfg.get('checkpoint'):
+            raise ValueError('detector.checkpoint: required (the file to load, or to write '
+                             'when training with train_root)')
     return cfg
 
 

@@ -49,6 +49,7 @@ from .autolabel_records import (
     up_to_date,
     write_key,
 )
+from .autolabel_training import missing_models, train_missing_models
 
 #: per-sequence stages in order, with their output folder and file suffix
 SEQUENCE_STAGES = (('detect', 'detections', '.npz'), ('track', 'tracks', '.npz'),
@@ -57,13 +58,18 @@ SEQUENCE_STAGES = (('detect', 'detections', '.npz'), ('track', 'tracks', '.npz')
 
 @dataclass
 class AutoLabelResult:
-    """Result of :meth:`AutoLabeler.run`: per-stage summaries, failed sequences
-    (``{name: message}``), the labelled sequence names and the report path (rank 0)."""
+    """Result of :meth:`AutoLabeler.run`: per-stage summaries (training stages first when
+    models were trained), failed sequences (``{name: message}``), the labelled sequence
+    names, the report path and the quality table (rank 0)."""
 
     stages: Dict[str, StageSummary] = field(default_factory=dict)
     errors: Dict[str, str] = field(default_factory=dict)
     sequences: List[str] = field(default_factory=list)
     report: Optional[str] = None
+    #: the all-stages quality table (text) when the sequences carry GT (rank 0)
+    quality: Optional[str] = None
+    #: training sequences that failed (``train_root``; skipped)
+    training_errors: Dict[str, str] = field(default_factory=dict)
 
 
 def stage_list(settings: dict) -> tuple:
@@ -127,9 +133,14 @@ class AutoLabeler:
         cfg: config path, dict or ``mmengine.Config`` (``configs/autolabel/``).
         launcher: ``'none'`` or ``'pytorch'`` / ``'slurm'`` (mmengine's ``init_dist``).
         workers: worker processes for the per-sequence stages (one thread each).
+        train_root: labelled sequences (GT in every frame) to train the models the config
+            names but that do not exist yet (detector checkpoint, rescorer, refiner
+            checkpoint; :mod:`.autolabel_training`) before :meth:`run` labels; None: every
+            model file must exist.
     """
 
-    def __init__(self, cfg, *, launcher: str = 'none', workers: int = 1) -> None:
+    def __init__(self, cfg, *, launcher: str = 'none', workers: int = 1,
+                 train_root: Optional[str] = None) -> None:
         if isinstance(cfg, (str, os.PathLike)):
             cfg = Config.fromfile(os.fspath(cfg))
         elif isinstance(cfg, dict):
@@ -146,16 +157,25 @@ class AutoLabeler:
             report=dict(cfg.get('report') or {}))
         ref = self.settings['refiner']
         if ref is not None:
-            for k in ('config', 'checkpoint'):
-                if not ref.get(k) or not os.path.isfile(ref[k]):
-                    raise ValueError(f'refiner.{k}: no file {ref.get(k)!r} (set refiner=None to '
-                                     'label with the proposals)')
+            if not os.path.isfile(ref['config']):
+                raise ValueError(f'refiner.config: no file {ref["config"]!r} (set refiner=None '
+                                 'to label with the proposals)')
+            if not ref.get('checkpoint'):
+                raise ValueError('refiner.checkpoint: required (the file to load, or to write '
+                                 'when training with train_root)')
+        self.train_root = train_root
+        missing = missing_models(self.settings)
+        if missing and train_root is None:
+            raise ValueError('; '.join(f'{k}: no file {p!r}' for k, p in missing)
+                             + ' (give train_root / --train-root to train them on labelled '
+                             'sequences first; set refiner=None to label with the proposals)')
 
     # ------------------------------------------------------------------ keys
-    def _keys(self, seq_dir: str) -> Dict[str, str]:
-        """The chained key of every stage of one sequence."""
+    def stage_keys(self, seq_dir: str, settings: Optional[dict] = None) -> Dict[str, str]:
+        """The chained key of every stage of one sequence (``settings``: this labeler's, or
+        a variant of them, as the training data's)."""
         from ..data.sequence_format import INFO_FILE
-        s = self.settings
+        s = settings or self.settings
         det = dict(s['detector'])
         if det['type'] == 'results':
             det['bytes'] = self._file_keys(det['path'])
@@ -203,8 +223,15 @@ class AutoLabeler:
                              'sequence.pkl)')
         os.makedirs(out_dir, exist_ok=True)
         result = AutoLabelResult(sequences=[])
+        if self.train_root is not None:
+            trained = train_missing_models(self, self.train_root,
+                                           os.path.join(out_dir, 'training'), resume=resume,
+                                           strict=strict)
+            result.stages.update(trained.stages)
+            result.training_errors = trained.errors
+            self.__dict__.pop('_file_key_cache', None)  # the model files changed
         dirs = {n: os.path.join(seq_root, n) for n in names}
-        keys = {n: self._keys(dirs[n]) for n in names}
+        keys = {n: self.stage_keys(dirs[n]) for n in names}
         if self.settings['detector']['type'] in stages.BATCH_DETECTOR_TYPES:
             from .autolabel_detector import run_detector
             readable = []

@@ -8,7 +8,9 @@ from .temporal_smoothing import smooth_track, smooth_trackset
 from .track_coherence_optimizer import TCOOutput, TrackCoherenceOptimizer
 from .track_rescoring import (
     FEATURES,
+    CrossFit,
     TrackRescorer,
+    crossfit_rescore,
     observed_gt_iou,
     track_features,
     track_labels,
@@ -27,7 +29,8 @@ from .track_tta import (
     rotation_views,
 )
 
-__all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'track_features',
+__all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'CrossFit',
+           'crossfit_rescore', 'track_features',
            'track_labels', 'observed_gt_iou', 'EmptyRemoval', 'TrackCrops',
            'crop_track_points', 'remove_empty_boxes', 'EmptyBoxRemover', 'BaseBox',
            'gt_base_boxes', 'TCOResult', 'TCOSettings', 'chamfer', 'optimize_track_coherence',

@@ -164,3 +164,32 @@ class TrackRescorer:
                                 np.clip(scores, 0.0, 1.0), t.source))
         return TrackSet(trackset.sequence_name, tracks, trackset.num_frames,
                         dict(trackset.metainfo, rescoring=self.combine))
+
+
+@dataclass
+class CrossFit:
+    """Result of :func:`crossfit_rescore`: the rescored TrackSets (input order) and the model
+    fitted on all of them."""
+
+    rescored: List[TrackSet]
+    model: TrackRescorer
+
+
+def crossfit_rescore(tracksets: Seq[TrackSet], labels: Seq[np.ndarray], *, folds: int = 2,
+                     combine: str = 'product') -> CrossFit:
+    """Rescore training tracks without scoring a track with a model that saw it: sequence
+    ``k`` goes to fold ``k mod folds`` and is rescored by a model fitted on the other folds
+    (proposals whose scores look like those of unseen data, for training the refiner); the
+    returned model is fitted on every sequence (for unseen data). ``labels`` as
+    :func:`track_labels`, same order; ``2 <= folds <= len(tracksets)``."""
+    if not 2 <= folds <= len(tracksets):
+        raise ValueError(f'crossfit_rescore: folds must be in [2, {len(tracksets)}] (the '
+                         f'number of sequences), got {folds}')
+    rescored: List[TrackSet] = [None] * len(tracksets)
+    for fold in range(folds):
+        rest = [k for k in range(len(tracksets)) if k % folds != fold]
+        model = TrackRescorer(combine=combine).fit([tracksets[k] for k in rest],
+                                                   [labels[k] for k in rest])
+        for k in range(fold, len(tracksets), folds):
+            rescored[k] = model.rescore(tracksets[k])
+    return CrossFit(rescored, TrackRescorer(combine=combine).fit(tracksets, labels))

@@ -3,7 +3,13 @@ import pytest
 
 from ctrl_plugin.data import FrameData, write_sequence
 from ctrl_plugin.geometry import yaw_pose
-from ctrl_plugin.postprocess import FEATURES, TrackRescorer, track_features, track_labels
+from ctrl_plugin.postprocess import (
+    FEATURES,
+    TrackRescorer,
+    crossfit_rescore,
+    track_features,
+    track_labels,
+)
 from ctrl_plugin.structures import GTInstances, Track, TrackSet, TrackSource
 
 
@@ -68,3 +74,23 @@ def test_rescorer_errors():
         TrackRescorer().fit([TrackSet('e', [], 3)], [np.zeros(0, int)])
     one = TrackRescorer().fit([ts], [np.array([1])])  # one label value: a constant
     assert one.track_scores(ts).tolist() == [1.0]
+
+
+def test_crossfit_scores_each_fold_with_a_model_of_the_others():
+    sets, labels = [], []
+    for k in range(4):  # fold 0: sequences 0, 2; fold 1: sequences 1, 3
+        real = [make_track(f'r{i}', 30 + k, score=0.6, seed=10 * k + i) for i in range(4)]
+        fake = [make_track(f'f{i}', 6 + k, score=0.6, observed=2, seed=50 + 10 * k + i)
+                for i in range(4)]
+        sets.append(TrackSet(f's{k}', real + fake, 40))
+        labels.append(np.r_[np.ones(4), np.zeros(4)].astype(int))
+    fit = crossfit_rescore(sets, labels, folds=2)
+    for k in range(4):
+        rest = [j for j in range(4) if j % 2 != k % 2]
+        other = TrackRescorer().fit([sets[j] for j in rest], [labels[j] for j in rest])
+        for a, b in zip(fit.rescored[k], other.rescore(sets[k])):
+            np.testing.assert_allclose(a.scores, b.scores)
+    everything = TrackRescorer().fit(sets, labels)
+    np.testing.assert_allclose(fit.model.track_scores(sets[0]), everything.track_scores(sets[0]))
+    with pytest.raises(ValueError, match='folds must be in'):
+        crossfit_rescore(sets, labels, folds=5)

@@ -1,0 +1,259 @@
+"""Training the models an auto-labelling config names but that do not exist yet
+(``AutoLabeler(cfg, train_root=DIR)``, ``tools/autolabel.py --train-root DIR``), on labelled
+sequences (GT boxes in every frame), in the order labelling needs them:
+
+1. **detector** (``detector.type='mmdet3d'`` whose ``checkpoint`` file is missing): the
+   detector config trained in mmengine's train loop on the frames of ``train_root``
+   (``train_dataloader.dataset`` becomes a ``SequenceFrameDataset`` over those sequences; no
+   validation); its last checkpoint is copied to ``detector.checkpoint``;
+2. the training sequences' **detections and tracks** with the config's detector and tracker
+   (the per-sequence stages and keys of labelling, so a resumed training keeps them);
+3. **rescorer** (``proposals.rescorer`` missing): fitted on every training track with its GT
+   label (:func:`~ctrl_plugin.postprocess.track_labels`, 3D IoU 0.3);
+4. **refiner** (``refiner.checkpoint`` missing): its training proposals are the tracks
+   rescored by 2-fold cross-fitting (:func:`~ctrl_plugin.postprocess.crossfit_rescore`: no
+   track scored by a model that saw it; skipped without a rescorer) and smoothed as
+   ``proposals.smoothing_window`` says; their track databases (``track_data`` options, with
+   GT); the refiner config trained in mmengine's train loop on them (no validation); its
+   last checkpoint is copied to ``refiner.checkpoint``.
+
+A model file that exists is never retrained (delete it to train again); next to each trained
+one ``<file>.trained_on.json`` records the training sequences and seconds. Work files go under
+``work_dir``: ``detections/``, ``tracks/``, ``train_proposals/``, ``trackdata/`` (with
+``manifest.json``) and the mmengine work dirs ``work_detector_train/``, ``work_refiner_train/``
+(logs, epoch checkpoints; ``resume=True`` continues an interrupted training from the last one).
+Frames: detections ego frame, tracks world frame, boxes ``(x, y, z_bottom, l, w, h, yaw)``.
+"""
+import json
+import os
+import pickle
+import shutil
+import time
+from dataclasses import dataclass, field
+from typing import Dict, List, Tuple
+
+from ..data import list_sequences, read_sequence
+from ..structures import TrackSet
+from ..utils.io import atomic_write
+from . import autolabel_stages as stages
+from .autolabel_records import StageSummary, tally, up_to_date
+
+
+@dataclass
+class TrainingResult:
+    """What :func:`train_missing_models` did: one summary per model trained (``train
+    <model>``) and per training-data stage (``train detect``, ``train track``, …), and the
+    training sequences that failed (``{name: message}``)."""
+
+    stages: Dict[str, StageSummary] = field(default_factory=dict)
+    errors: Dict[str, str] = field(default_factory=dict)
+
+
+def missing_models(settings: dict) -> List[Tuple[str, str]]:
+    """``(field, path)`` of every model file the settings name that does not exist."""
+    out = []
+    det = settings['detector']
+    if det['type'] == 'mmdet3d' and not os.path.isfile(det['checkpoint']):
+        out.append(('detector.checkpoint', det['checkpoint']))
+    rescorer = settings['proposals'].get('rescorer')
+    if rescorer and not os.path.isfile(rescorer):
+        out.append(('proposals.rescorer', rescorer))
+    ref = settings['refiner']
+    if ref is not None and not os.path.isfile(ref['checkpoint']):
+        out.append(('refiner.checkpoint', ref['checkpoint']))
+    return out
+
+
+def train_missing_models(labeler, train_root: str, work_dir: str, *, resume: bool = False,
+                         strict: bool = False) -> TrainingResult:
+    """Train every missing model of ``labeler``'s settings on ``train_root`` (module doc)."""
+    from mmengine.dist import barrier, get_dist_info
+    missing = dict(missing_models(labeler.settings))
+    result = TrainingResult()
+    if not missing:
+        return result
+    names = _labelled_sequences(train_root, result, strict)
+    rank, world = get_dist_info()
+    s = labeler.settings
+    if 'detector.checkpoint' in missing:
+        det = s['detector']
+        result.stages['train detector'] = _train_runner(
+            'detector', labeler, det, os.path.join(work_dir, 'work_detector_train'), resume,
+            dict(type='SequenceFrameDataset', data_root=train_root, sequences=names),
+            train_root, names)
+    if not ({'proposals.rescorer', 'refiner.checkpoint'} & set(missing)):
+        return result
+    settings = dict(s, proposals={}, refiner=None)  # detections and tracks only
+    dirs = {n: os.path.join(train_root, n) for n in names}
+    keys = {n: labeler.stage_keys(dirs[n], settings) for n in names}
+    if s['detector']['type'] in stages.BATCH_DETECTOR_TYPES:
+        from .autolabel_detector import run_detector
+        result.stages['train detect'] = run_detector(labeler, train_root, work_dir, names,
+                                                     keys, resume)
+        print(result.stages['train detect'].line())
+    from ..utils.processes import run_jobs
+    from .autolabeler import sequence_job
+    mine = names[rank::world]
+    print(f'[autolabel] training data: detections and tracks of {len(mine)} sequence(s) of '
+          f'{train_root}')
+    jobs = [(dirs[n], work_dir, settings, keys[n], resume, strict) for n in mine]
+    outcomes = dict(zip(mine, run_jobs(sequence_job, jobs, labeler.workers)))
+    # the batch detector's summary is printed above; tally the per-sequence stages
+    done = ('track',) if s['detector']['type'] in stages.BATCH_DETECTOR_TYPES else (
+        'detect', 'track')
+    tally({n: o if 'error' in o else {f'train {k}': o[k] for k in done}
+           for n, o in outcomes.items()}, [f'train {k}' for k in done], result)
+    if world > 1:
+        barrier()
+    good = [n for n in names if up_to_date(os.path.join(work_dir, 'tracks', n + '.npz'),
+                                           keys[n]['track'])]
+    manifest = os.path.join(work_dir, 'trackdata', 'manifest.json')
+    if rank == 0:
+        _fit_proposals(labeler, train_root, work_dir, good, missing, result)
+        if 'refiner.checkpoint' in missing:
+            _train_track_data(labeler, train_root, work_dir, good, manifest, result)
+    if world > 1:
+        barrier()
+    if 'refiner.checkpoint' in missing:
+        result.stages['train refiner'] = _train_runner(
+            'refiner', labeler, s['refiner'], os.path.join(work_dir, 'work_refiner_train'), resume,
+            dict(ann_file=manifest), train_root, good)
+    return result
+
+
+def _labelled_sequences(train_root: str, result: TrainingResult, strict: bool) -> List[str]:
+    """The sequences of ``train_root`` with GT boxes in every frame (others are errors)."""
+    names = list_sequences(train_root)
+    if not names:
+        raise ValueError(f'train_root {train_root}: no sequences (directories with '
+                         'sequence.pkl)')
+    good = []
+    for n in names:
+        try:
+            seq = read_sequence(os.path.join(train_root, n))
+            if any(f.gt is None for f in seq.frames):
+                raise ValueError(f'train_root {train_root}: sequence {n!r} has frames without '
+                                 'GT (training needs labelled sequences)')
+            good.append(n)
+        except (ValueError, OSError) as err:
+            if strict:
+                raise
+            result.errors[n] = f'{type(err).__name__}: {err}'
+            print(f'[autolabel] training sequence {n}: skipped: {result.errors[n]}')
+    if not good:
+        raise ValueError(f'train_root {train_root}: no usable training sequence '
+                         f'({result.errors})')
+    return good
+
+
+def _fit_proposals(labeler, train_root: str, work_dir: str, names: List[str],
+                   missing: dict, result: TrainingResult) -> None:
+    """Rank 0: fit and write a missing rescorer; write the refiner's training proposals."""
+    from ..postprocess import TrackRescorer, crossfit_rescore, smooth_trackset, track_labels
+    start = time.perf_counter()
+    prop = labeler.settings['proposals']
+    sets = [TrackSet.load(os.path.join(work_dir, 'tracks', n + '.npz')) for n in names]
+    if prop.get('rescorer'):
+        labels = [track_labels(ts, read_sequence(os.path.join(train_root, n)))
+                  for ts, n in zip(sets, names)]
+        if 'refiner.checkpoint' in missing:
+            if len(sets) < 2:
+                raise ValueError(f'train_root {train_root}: cross-fitted rescoring of the '
+                                 f'refiner\'s training proposals needs >= 2 sequences, got '
+                                 f'{len(sets)}')
+            fit = crossfit_rescore(sets, labels, folds=2)
+            model, sets = fit.model, fit.rescored
+        else:
+            model = TrackRescorer().fit(sets, labels)
+        if 'proposals.rescorer' in missing:
+            path = prop['rescorer']
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+            with atomic_write(path, 'wb') as fh:
+                pickle.dump(model, fh)
+            summ = StageSummary('train rescorer', run=1, seconds=time.perf_counter() - start,
+                                tracks=sum(len(ts) for ts in sets))
+            _record(path, train_root, names, summ)
+            result.stages[summ.name] = summ
+            print(summ.line() + f' -> {path}')
+    if 'refiner.checkpoint' in missing:
+        folder = os.path.join(work_dir, 'train_proposals')
+        os.makedirs(folder, exist_ok=True)
+        for n, ts in zip(names, sets):
+            if prop.get('smoothing_window'):
+                ts = smooth_trackset(ts, int(prop['smoothing_window']))
+            ts.save(os.path.join(folder, n + '.npz'))
+
+
+def _data_job(job) -> dict:
+    import torch
+    torch.set_num_threads(1)
+    seq_dir, prop_path, out_path, options = job
+    return stages.build_track_data(read_sequence(seq_dir), TrackSet.load(prop_path), out_path,
+                                   options)
+
+
+def _train_track_data(labeler, train_root: str, work_dir: str, names: List[str],
+                      manifest: str, result: TrainingResult) -> None:
+    """Rank 0: the track databases (with GT) of the training proposals and their manifest."""
+    from ..utils.processes import run_jobs
+    start = time.perf_counter()
+    folder = os.path.join(work_dir, 'trackdata')
+    os.makedirs(folder, exist_ok=True)
+    jobs = [(os.path.join(train_root, n), os.path.join(work_dir, 'train_proposals', n + '.npz'),
+             os.path.join(folder, n + '.npz'), labeler.settings['track_data']) for n in names]
+    print(f'[autolabel] training data: track databases of {len(jobs)} sequence(s)')
+    entries = run_jobs(_data_job, jobs, labeler.workers)
+    with atomic_write(manifest, 'w') as fh:
+        json.dump(dict(split='train', sequences=entries,
+                       meta=dict(seq_root=os.path.abspath(train_root))), fh, indent=1)
+    summ = StageSummary('train trackdata', run=len(entries), seconds=time.perf_counter() - start,
+                        tracks=sum(e['tracks'] for e in entries),
+                        boxes=sum(e['proposals'] for e in entries))
+    result.stages[summ.name] = summ
+    print(summ.line())
+
+
+def _train_runner(what: str, labeler, model_cfg: dict, work_dir: str, resume: bool,
+                  dataset: dict, train_root: str, names: List[str]) -> StageSummary:
+    """Train ``model_cfg['config']`` (``what``: detector or refiner) in mmengine's train loop
+    with ``dataset`` merged into its ``train_dataloader.dataset`` and no validation; copy the
+    last checkpoint to ``model_cfg['checkpoint']`` (rank 0)."""
+    from mmengine.dist import get_dist_info
+    from mmengine.runner import Runner
+
+    from .config import load_config, without_hooks
+    start = time.perf_counter()
+    cfg = load_config(model_cfg['config'], work_dir=work_dir,
+                      cfg_options=model_cfg.get('cfg_options') or None, launcher=labeler.launcher)
+    cfg.train_dataloader.dataset.update(dataset)
+    for key in ('ann_file', 'data_prefix'):
+        if key not in dataset:
+            cfg.train_dataloader.dataset.pop(key, None)
+    for key in ('val_dataloader', 'val_cfg', 'val_evaluator', 'test_dataloader', 'test_cfg',
+                'test_evaluator'):
+        cfg[key] = None
+    without_hooks(cfg, 'BidirectionalTrackingHook')
+    cfg.load_from = None
+    last = os.path.join(work_dir, 'last_checkpoint')
+    cfg.resume = bool(resume and os.path.isfile(last))
+    print(f'[autolabel] training {model_cfg["config"]} on {len(names)} sequence(s) of '
+          f'{train_root} -> {work_dir}' + (' (resumed)' if cfg.resume else ''))
+    Runner.from_cfg(cfg).train()
+    summ = StageSummary(f'train {what}', run=1, seconds=time.perf_counter() - start)
+    if get_dist_info()[0] == 0:
+        with open(last) as fh:
+            trained = fh.read().strip()
+        dest = model_cfg['checkpoint']
+        os.makedirs(os.path.dirname(os.path.abspath(dest)), exist_ok=True)
+        tmp = dest + '.tmp'
+        shutil.copyfile(trained, tmp)
+        os.replace(tmp, dest)
+        _record(dest, train_root, names, summ)
+        print(summ.line() + f' -> {dest}')
+    return summ
+
+
+def _record(path: str, train_root: str, names: List[str], summ: StageSummary) -> None:
+    with atomic_write(path + '.trained_on.json', 'w') as fh:
+        json.dump(dict(train_root=os.path.abspath(train_root), sequences=names,
+                       seconds=round(summ.seconds, 1)), fh, indent=1)

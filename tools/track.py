@@ -68,11 +68,11 @@ def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
     os.environ.setdefault('OMP_NUM_THREADS', '1')
-    from mmengine.dist import get_dist_info, init_dist
+    from mmengine.dist import get_dist_info
 
     import ctrl_plugin  # noqa: F401  (registers the tracker)
-    if args.launcher != 'none':
-        init_dist(args.launcher)
+    from ctrl_plugin.apis.config import init_distributed
+    init_distributed(args.launcher)
     rank, world = get_dist_info()
     names = sorted(f[:-4] for f in os.listdir(args.detections) if f.endswith('.npz'))
     if not names:

@@ -1,14 +1,23 @@
-# Auto-labelling from FSD (the paper's base detector, 9 frames: past and future) instead of the
-# simulated detector: `DETECTOR=fsd bash tools/run_main.sh`. With `--train-root
-# data/synthetic/bench/train` every model below that does not exist is trained first, in order:
-# FSD (configs/fsd/fsd_synthetic_9f.py, about 66 min on 2 cores), the rescorer and the refiner
-# on FSD's tracks of the train split (FSD runs over all ~1,500 train frames first, 1.4 s per
-# frame). Everything else as configs/autolabel/autolabel_synthetic.py.
+# Auto-labelling from FSD (the paper's base detector) instead of the simulated detector:
+# `DETECTOR=fsd bash tools/run_main.sh`. The FSD is configs/fsd/fsd_synthetic_9f.py with the
+# key frame only (neighbour_offsets=[]): the 1-frame model scored above the 9-frame one on
+# bench val at the 800-step CPU schedule (README "FSD"); drop `cfg_options` for the offline
+# 9-frame input. With `--train-root data/synthetic/bench/train` every model below that does
+# not exist is trained first, in order: FSD, then (after FSD has detected every train frame)
+# the rescorer and the refiner on FSD's tracks of the train split. Proposals, refiner and
+# post-processing as configs/autolabel/autolabel_synthetic.py:
 _base_ = ['../_base_/autolabel.py']
 
 models = 'work_dirs/main/models_fsd'
-detector = dict(type='mmdet3d', config='configs/fsd/fsd_synthetic_9f.py',
-                checkpoint=f'{models}/fsd.pth')
+key_frame_only = {f'{split}_dataloader.dataset.neighbour_offsets': []
+                  for split in ('train', 'val', 'test')}
+detector = dict(_delete_=True, type='mmdet3d', config='configs/fsd/fsd_synthetic_9f.py',
+                checkpoint=f'{models}/fsd_1f.pth', cfg_options=key_frame_only)
 proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
                checkpoint=f'{models}/refiner.pth', tta=True)
+# Track TTA on, empty-box removal on, automatic TCO off — the choice on bench val: TTA +1.3
+# vehicle L2 APH, empty removal +0.55 for pedestrians, automatic TCO -0.57 vehicle L2 APH and
+# -1.45 / -0.92 strict L1 AP for vehicles / cyclists (README "Post-processing"), for 10 min
+# per 800 frames on 2 cores. The base's list (configs/_base_/autolabel.py) turns TCO back on.
+postprocess = [dict(type='EmptyBoxRemover', min_points=1)]

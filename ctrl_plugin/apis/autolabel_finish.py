@@ -19,6 +19,7 @@ from . import exports
 from .autolabel_records import (
     StageSummary,
     counts_of,
+    gather_outcomes,
     recorded_counts,
     tally,
     up_to_date,
@@ -124,19 +125,14 @@ def finish_job(job) -> dict:
 
 def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], keys, resume,
                      strict, result) -> None:
-    """Post-processing and exports of this rank's sequences into ``result``."""
-    from mmengine.dist import get_dist_info
-
+    """Post-processing and exports of this rank's sequences; the outcomes of every rank go
+    into ``result``."""
     from ..utils.processes import run_jobs
     jobs = [(os.path.join(seq_root, n), refined_path(labeler, out_dir, n), out_dir,
              labeler.settings['postprocess'], keys[n], resume, strict) for n in names]
     print(f'[autolabel] post-processing and exports of {len(jobs)} sequence(s)')
     outcomes = dict(zip(names, run_jobs(finish_job, jobs, labeler.workers)))
-    tally(outcomes, ('postprocess', 'export'), result)
-    rank, world = get_dist_info()
-    if world > 1:  # rank 0 merges every rank's errors
-        with atomic_write(os.path.join(out_dir, f'errors.rank{rank}.json'), 'w') as fh:
-            json.dump(result.errors, fh)
+    tally(gather_outcomes(outcomes), ('postprocess', 'export'), result)
 
 
 def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str:

@@ -89,6 +89,19 @@ class StageSummary:
                 f'{self.seconds:.1f} s')
 
 
+def gather_outcomes(outcomes: Dict[str, dict]) -> Dict[str, dict]:
+    """The per-sequence outcomes of every rank (``torch.distributed`` all-gather of the
+    small outcome dicts; this rank's own when not distributed), so that each rank's summary
+    counts every sequence once."""
+    from mmengine.dist import all_gather_object, get_world_size
+    if get_world_size() == 1:
+        return outcomes
+    merged: Dict[str, dict] = {}
+    for part in all_gather_object(outcomes):
+        merged.update(part)
+    return merged
+
+
 def tally(outcomes: Dict[str, dict], stages, result) -> None:
     """Add the per-sequence ``outcomes`` (``{stage: (ran, seconds, counts)}`` or
     ``{'error': message}``) of the ``stages`` to ``result`` and print a line per stage."""

@@ -36,7 +36,7 @@ from ..data import list_sequences, read_sequence
 from ..structures import TrackSet
 from ..utils.io import atomic_write
 from . import autolabel_stages as stages
-from .autolabel_records import StageSummary, tally, up_to_date
+from .autolabel_records import StageSummary, gather_outcomes, tally, up_to_date
 
 
 @dataclass
@@ -97,7 +97,7 @@ def train_missing_models(labeler, train_root: str, work_dir: str, *, resume: boo
     print(f'[autolabel] training data: detections and tracks of {len(mine)} sequence(s) of '
           f'{train_root}')
     jobs = [(dirs[n], work_dir, settings, keys[n], resume, strict) for n in mine]
-    outcomes = dict(zip(mine, run_jobs(sequence_job, jobs, labeler.workers)))
+    outcomes = gather_outcomes(dict(zip(mine, run_jobs(sequence_job, jobs, labeler.workers))))
     # the batch detector's summary is printed above; tally the per-sequence stages
     done = ('track',) if s['detector']['type'] in stages.BATCH_DETECTOR_TYPES else (
         'detect', 'track')

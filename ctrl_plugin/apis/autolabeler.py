@@ -28,7 +28,6 @@ mmengine's test loop over all ranks, and rank 0 writes the run-wide exports and 
 A sequence that fails (bad input) is reported in ``errors.json`` and the report and skipped;
 ``strict=True`` raises instead.
 """
-import json
 import os
 import time
 from dataclasses import dataclass, field
@@ -43,6 +42,7 @@ from .autolabel_records import (
     StageSummary,
     counts_of,
     file_key,
+    gather_outcomes,
     recorded_counts,
     stage_key,
     tally,
@@ -210,12 +210,12 @@ class AutoLabeler:
     def run(self, seq_root: str, out_dir: str, *, resume: bool = False,
             strict: bool = False) -> AutoLabelResult:
         """Label every sequence under ``seq_root`` into ``out_dir`` (see module docstring)."""
-        from mmengine.dist import barrier, get_dist_info, init_dist, is_distributed
+        from mmengine.dist import barrier, get_dist_info
 
         from ..utils.processes import run_jobs
         from .autolabel_finish import finish_sequences, refine, write_run_outputs
-        if self.launcher != 'none' and not is_distributed():
-            init_dist(self.launcher)
+        from .config import init_distributed
+        init_distributed(self.launcher)
         rank, world = get_dist_info()
         names = list_sequences(seq_root)
         if not names:
@@ -251,7 +251,7 @@ class AutoLabeler:
         todo = stage_list(self.settings)
         print(f'[autolabel] {len(names)} sequence(s) in {seq_root}; rank {rank}/{world}: '
               f'{len(mine)}; per-sequence stages ({", ".join(s[0] for s in todo)})')
-        outcomes = dict(zip(mine, run_jobs(sequence_job, jobs, self.workers)))
+        outcomes = gather_outcomes(dict(zip(mine, run_jobs(sequence_job, jobs, self.workers))))
         tally(outcomes, [t[0] for t in todo], result)
         for n, msg in result.errors.items():
             print(f'[autolabel] {n}: skipped: {msg}')
@@ -270,7 +270,6 @@ class AutoLabeler:
         if world > 1:
             barrier()
         if rank == 0:
-            result.errors.update(_all_errors(out_dir, result.errors))
             result.sequences = [n for n in good if n not in result.errors]
             result.report = write_run_outputs(self, seq_root, out_dir, result, keys)
         return result
@@ -282,13 +281,3 @@ def _refiner_cfg(ref) -> Optional[dict]:
         return None
     return dict(config=ref['config'], checkpoint=ref.get('checkpoint'),
                 tta=bool(ref.get('tta', False)), cfg_options=dict(ref.get('cfg_options') or {}))
-
-
-def _all_errors(out_dir: str, own: Dict[str, str]) -> Dict[str, str]:
-    """Errors of every rank: own plus those other ranks recorded in ``errors.rank*.json``."""
-    errors = dict(own)
-    for f in sorted(os.listdir(out_dir)):
-        if f.startswith('errors.rank') and f.endswith('.json'):
-            with open(os.path.join(out_dir, f)) as fh:
-                errors.update(json.load(fh))
-    return errors

@@ -25,7 +25,48 @@ def load_config(path: str, *, work_dir: Optional[str] = None,
         cfg.work_dir = work_dir
     elif cfg.get('work_dir', None) is None:
         cfg.work_dir = osp.join('./work_dirs', osp.splitext(osp.basename(path))[0])
+    if launcher != 'none':
+        cpu_distributed(cfg)
     return cfg
+
+
+def dist_backend() -> str:
+    """``'nccl'`` where CUDA is available, else ``'gloo'`` (torch.distributed on CPU)."""
+    import torch
+    return 'nccl' if torch.cuda.is_available() else 'gloo'
+
+
+def init_distributed(launcher: str) -> None:
+    """Start torch.distributed for ``launcher`` (``'none'``: nothing; already started:
+    nothing). With CUDA, mmengine's ``init_dist`` (nccl). Without, the ``pytorch`` launcher
+    (``torchrun``) starts a gloo process group from torchrun's environment variables directly:
+    mmengine's ``init_dist`` calls ``torch.cuda.set_device``, which a CPU build of torch
+    refuses. Other launchers without CUDA go to ``init_dist`` with gloo."""
+    from mmengine.dist import init_dist, is_distributed
+    if launcher == 'none' or is_distributed():
+        return
+    if dist_backend() == 'nccl' or launcher != 'pytorch':
+        init_dist(launcher, backend=dist_backend())
+        return
+    import torch.distributed as dist
+    dist.init_process_group(backend='gloo')
+
+
+def cpu_distributed(cfg: Config) -> None:
+    """Without CUDA, make a distributed run of ``cfg`` work on CPU processes: the process
+    group is started here (:func:`init_distributed`; the Runner then finds it started), the
+    ``gloo`` backend instead of ``nccl``, and DDP without ``device_ids`` (mmengine passes the
+    local rank as a CUDA device id, which DDP refuses for a CPU model). A config that names
+    its own ``model_wrapper_cfg`` keeps it. No change where CUDA is available."""
+    if dist_backend() == 'nccl':
+        return
+    init_distributed(cfg.launcher)
+    env = cfg.get('env_cfg') or {}
+    env.setdefault('dist_cfg', {})
+    env['dist_cfg']['backend'] = 'gloo'
+    cfg.env_cfg = env
+    if cfg.get('model_wrapper_cfg') is None:
+        cfg.model_wrapper_cfg = dict(type='MMDistributedDataParallel', device_ids=None)
 
 
 def _max_epochs(cfg: Config) -> Optional[int]:

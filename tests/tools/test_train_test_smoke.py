@@ -100,3 +100,32 @@ def check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path):
     rc, out = run(load_tool('compare_results').main, ['--stage', f'tracks={js}', '--stage',
                                                      f'refined={js}', '--reference', 'tracks'])
     assert rc == 0 and 'Cyclist' in out and '+0.00' in out
+
+
+def test_train_over_two_processes_on_cpu(tiny_track_db, tmp_path):
+    """``torchrun --nproc_per_node 2 tools/train.py CONFIG --launcher pytorch`` on CPU: the
+    gloo process group, DDP without device ids, mmengine's distributed sampler; both ranks end
+    with the same weights and rank 0 writes the checkpoint."""
+    import os
+    import subprocess
+    import sys
+
+    import torch
+    manifest, seq_root = tiny_track_db
+    work = tmp_path / 'ddp'
+    opts = [f'train_dataloader.dataset.ann_file={manifest}',
+            f'val_dataloader.dataset.ann_file={manifest}', f'val_evaluator.seq_root={seq_root}',
+            'train_cfg.val_interval=5']
+    config = str(REPO / 'configs' / 'smoke' / 'ctrl_refiner_smoke.py')
+    run = subprocess.run([sys.executable, '-m', 'torch.distributed.run', '--standalone',
+                          '--nproc_per_node', '2', str(REPO / 'tools' / 'train.py'), config,
+                          '--work-dir', str(work), '--launcher', 'pytorch', '--cfg-options',
+                          *opts], cwd=REPO, capture_output=True, text=True, timeout=600,
+                         env=dict(os.environ, OMP_NUM_THREADS='1'))
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    log = run.stdout + run.stderr
+    assert 'Distributed training: True' in log and "backend='gloo'" in log
+    state = torch.load(work / 'epoch_1.pth', map_location='cpu', weights_only=False)
+    keys = list(state['state_dict'])
+    assert any(k.startswith('backbone.') for k in keys)
+    assert not any(k.startswith('module.') for k in keys)  # saved unwrapped, loadable alone

@@ -4,21 +4,20 @@
 # what auto-labelling does not: every stage as its own CLI with its outputs on disk, the
 # ablations (refined without TTA, TCO with one GT box per track), the refiner's and the
 # post-processing's quality targets and the refiner's speed benchmark. Stages, end to end:
-#   1. real data: convert PandaSet seq 002 into the project's format, statistics, BEV pictures,
-#      and a pass through the mmdet3d dataset pipeline;
-#   2. the synthetic benchmark: generate (or reuse) the `bench` preset (train / val / test);
-#   3. per split: simulated base detections (DETECTOR preset, default waymo_offline_v2),
+#   (PandaSet's conversion and statistics: tools/run_main.sh)
+#   1. the synthetic benchmark: generate (or reuse) the `bench` preset (train / val / test);
+#   2. per split: simulated base detections (DETECTOR preset, default waymo_offline_v2),
 #      bidirectional immortal tracking, the points-free baselines (temporal smoothing; the
 #      rescoring classifier fitted on the train split's tracks; smoothing of the rescored
 #      tracks) and the track databases of the refiner's proposals; val and test are scored;
-#   4. train the track-centric refiner on the train split (configs/synthetic/
+#   3. train the track-centric refiner on the train split (configs/synthetic/
 #      ctrl_refiner_synthetic.py; reused when its final checkpoint exists, REFINER_RETRAIN=1
 #      trains again);
-#   5. per evaluation split (val, then test): refine; post-process (issue 12): refine again
+#   4. per evaluation split (val, then test): refine; post-process (issue 12): refine again
 #      with Track TTA (double flip), remove empty boxes, TCO automatic and with one GT box per
 #      track (the semi-automatic setting); one all-stages table, the refiner's quality
 #      targets and the post-processing targets (benchmarks/bench_postprocess.py);
-#   6. the refiner's speed benchmark.
+#   5. the refiner's speed benchmark.
 # Val is for choosing; test is reported. BENCH=bench_v1 DETECTOR=waymo_offline reproduces the
 # v1 world and detector (WORK=work_dirs/main/waymo_offline_tracks);
 # PROPOSALS chooses the refiner's proposals (the tracks its databases are built from):
@@ -31,8 +30,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."  # the repository root
 bash tools/install.sh
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-PANDASET=${PANDASET:-../shared/data/pandaset_002}
-OUT=${OUT:-data/sequences}
 SYNTH=${SYNTH:-data/synthetic}
 BENCH=${BENCH:-bench}
 DETECTOR=${DETECTOR:-waymo_offline_v2}
@@ -46,21 +43,10 @@ WORK=${WORK:-work_dirs/main/${DETECTOR}_$PROPOSALS}
 [ "$BENCH" = bench ] || WORK=${WORK}_$BENCH
 [ "$TRACKER" = default ] || WORK=${WORK}_${TRACKER}_tracker
 PY=.venv/bin/python
-if [ -f "$PANDASET/poses.npz" ]; then
-  echo "[main] 1/6 converting $PANDASET -> $OUT"
-  $PY tools/convert_sequences.py pandaset "$PANDASET" --out "$OUT"
-  echo "[main] statistics and BEV pictures -> $WORK"
-  $PY tools/inspect_sequences.py "$OUT" --bev-dir "$WORK" --frames 0 38 75 \
-    --json "$WORK/statistics.json"
-  echo "[main] mmdet3d dataset check (SequenceFrameDataset through the registry)"
-  $PY tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py --data-root "$OUT"
-else
-  echo "[main] 1/6 skipped: no PandaSet sequence at $PANDASET (set PANDASET=...)"
-fi
-echo "[main] 2/6 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
+echo "[main] 1/5 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
 $PY tools/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
 for SPLIT in train val test; do
-  echo "[main] 3/6 $SPLIT split: $DETECTOR detections, tracks, track databases -> $WORK/*/$SPLIT"
+  echo "[main] 2/5 $SPLIT split: $DETECTOR detections, tracks, track databases -> $WORK/*/$SPLIT"
   $PY tools/simulate_detections.py "$SYNTH/$BENCH/$SPLIT" --out "$WORK/dets/$SPLIT" \
     --preset "$DETECTOR"
   $PY tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/$BENCH/$SPLIT" \
@@ -102,22 +88,22 @@ paths() {  # --cfg-options of the refiner for evaluation split $1
 TRAIN_KEY=$(cat "$WORK/$PROPOSALS/train"/*.npz | sha256sum | cut -c1-16)
 if [ -f "$CKPT" ] && [ "${REFINER_RETRAIN:-0}" != 1 ] \
     && [ "$(cat "$REFINER/trained_on" 2>/dev/null)" = "$TRAIN_KEY" ]; then
-  echo "[main] 4/6 refiner: reusing $CKPT (trained on these proposals; REFINER_RETRAIN=1 to train again)"
+  echo "[main] 3/5 refiner: reusing $CKPT (trained on these proposals; REFINER_RETRAIN=1 to train again)"
 else
-  echo "[main] 4/6 training the refiner ($CONFIG, $EPOCHS epochs) -> $REFINER"
+  echo "[main] 3/5 training the refiner ($CONFIG, $EPOCHS epochs) -> $REFINER"
   # shellcheck disable=SC2046
   OMP_NUM_THREADS=2 $PY tools/train.py "$CONFIG" --work-dir "$REFINER" \
     --cfg-options $(paths val) train_cfg.val_interval=$((EPOCHS + 1))
   echo "$TRAIN_KEY" > "$REFINER/trained_on"
 fi
 for SPLIT in val test; do
-  echo "[main] 5/6 $SPLIT split: refine, score every stage, table -> $WORK/*/$SPLIT"
+  echo "[main] 4/5 $SPLIT split: refine, score every stage, table -> $WORK/*/$SPLIT"
   T0=$SECONDS
   # shellcheck disable=SC2046
   OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" \
     --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined/$SPLIT"
   REFINE_S=$((SECONDS - T0))
-  echo "[main] 5/6 $SPLIT split: Track TTA (4 views), empty-box removal, TCO -> $WORK/post_*/$SPLIT"
+  echo "[main] 4/5 $SPLIT split: Track TTA (4 views), empty-box removal, TCO -> $WORK/post_*/$SPLIT"
   T0=$SECONDS
   # shellcheck disable=SC2046
   OMP_NUM_THREADS=2 $PY tools/test.py "$CONFIG" "$CKPT" --work-dir "$REFINER" --tta \
@@ -165,7 +151,7 @@ for SPLIT in val test; do
     --tta-time "$WORK/refined_tta/${SPLIT}_time.json" | tee "$WORK/post_$SPLIT.txt" \
     || echo "[main] (post-processing targets missed on $SPLIT; see above)"
 done
-echo "[main] 6/6 refiner speed"
+echo "[main] 5/5 refiner speed"
 $PY benchmarks/bench_refiner.py speed "$CONFIG" "$CKPT" \
   --manifest "$WORK/trackdata/val/manifest.json" --sequence synth_01001 --threads 2 \
   || echo "[main] (refiner speed target missed; see the table above)"

@@ -27,7 +27,7 @@ def run_detector(labeler, seq_root: str, out_dir: str, names: List[str],
     from mmengine.dist import barrier, get_dist_info
 
     from ..detection import detections_from_results
-    from .config import load_config, run_test_loop, without_hooks
+    from .config import load_config, retarget_dataset, run_test_loop, without_hooks
     det = labeler.settings['detector']
     summ = StageSummary('detector')
     folder = os.path.join(out_dir, 'detections')
@@ -45,12 +45,9 @@ def run_detector(labeler, seq_root: str, out_dir: str, names: List[str],
             cfg = load_config(det['config'], work_dir=os.path.join(out_dir, 'work_detector'),
                               cfg_options=det.get('cfg_options') or None,
                               launcher=labeler.launcher)
-            ds = dict(cfg.test_dataloader.dataset)
-            ds.update(type='SequenceFrameDataset', data_root=seq_root, sequences=pending,
-                      test_mode=True, frame_interval=1)
-            for key in ('ann_file', 'data_prefix'):
-                ds.pop(key, None)
-            cfg.test_dataloader.dataset = ds
+            cfg.test_dataloader.dataset = retarget_dataset(
+                cfg.test_dataloader.dataset, type='SequenceFrameDataset', data_root=seq_root,
+                sequences=pending, test_mode=True, frame_interval=1)
             cfg.test_evaluator = dict(type='DumpResults', out_file_path=results)
             # the tracker is the next stage here, not a hook of the detector's test loop
             without_hooks(cfg, 'BidirectionalTrackingHook')

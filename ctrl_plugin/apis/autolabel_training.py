@@ -221,14 +221,11 @@ def _train_runner(what: str, labeler, model_cfg: dict, work_dir: str, resume: bo
     from mmengine.dist import get_dist_info
     from mmengine.runner import Runner
 
-    from .config import load_config, without_hooks
+    from .config import load_config, retarget_dataset, without_hooks
     start = time.perf_counter()
     cfg = load_config(model_cfg['config'], work_dir=work_dir,
                       cfg_options=model_cfg.get('cfg_options') or None, launcher=labeler.launcher)
-    cfg.train_dataloader.dataset.update(dataset)
-    for key in ('ann_file', 'data_prefix'):
-        if key not in dataset:
-            cfg.train_dataloader.dataset.pop(key, None)
+    cfg.train_dataloader.dataset = retarget_dataset(cfg.train_dataloader.dataset, **dataset)
     for key in ('val_dataloader', 'val_cfg', 'val_evaluator', 'test_dataloader', 'test_cfg',
                 'test_evaluator'):
         cfg[key] = None

@@ -128,6 +128,18 @@ TRAIN_VAL_KEYS = ('train_dataloader', 'train_cfg', 'optim_wrapper', 'param_sched
                   'val_dataloader', 'val_cfg', 'val_evaluator')
 
 
+def retarget_dataset(dataset: dict, **fields) -> dict:
+    """A copy of a dataloader's ``dataset`` config pointed elsewhere: ``fields`` merged in
+    (e.g. ``type='SequenceFrameDataset', data_root=...``) and the config's own ``ann_file`` /
+    ``data_prefix`` dropped unless ``fields`` sets them (they name the old data)."""
+    out = dict(dataset)
+    for key in ('ann_file', 'data_prefix'):
+        if key not in fields:
+            out.pop(key, None)
+    out.update(fields)
+    return out
+
+
 def without_hooks(cfg: Config, *types: str) -> None:
     """Remove the ``custom_hooks`` of the given types from ``cfg`` (e.g. a detector config's
     ``BidirectionalTrackingHook`` when the caller tracks, or scores a subset of frames)."""

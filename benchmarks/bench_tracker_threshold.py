@@ -30,6 +30,7 @@ CLASSES = ('Car', 'Pedestrian', 'Cyclist')
 
 
 def parse_args(argv=None) -> argparse.Namespace:
+    """The command line (module doc)."""
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--seq-root', required=True, help='directory of GT sequences')
     p.add_argument('--detections', required=True, help='directory of <sequence>.npz')
@@ -41,6 +42,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def main(argv=None) -> int:
+    """Print the table; 1 when a target at ``--chosen`` is missed."""
     args = parse_args(argv)
     if args.chosen not in args.thresholds:
         raise SystemExit(f'--chosen {args.chosen}: not one of --thresholds {args.thresholds}')

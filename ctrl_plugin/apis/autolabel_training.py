@@ -18,7 +18,9 @@ sequences (GT boxes in every frame), in the order labelling needs them:
    last checkpoint is copied to ``refiner.checkpoint``.
 
 A model file that exists is never retrained (delete it to train again); next to each trained
-one ``<file>.trained_on.json`` records the training sequences and seconds. Work files go under
+one ``<file>.trained_on.json`` records the training sequences, seconds and the settings it was
+trained from (:func:`model_inputs`); :func:`stale_models` names the existing models whose
+record differs from the current settings (the labeler prints them as warnings). Work files go under
 ``work_dir``: ``detections/``, ``tracks/``, ``train_proposals/``, ``trackdata/`` (with
 ``manifest.json``) and the mmengine work dirs ``work_detector_train/``, ``work_refiner_train/``
 (logs, epoch checkpoints; ``resume=True`` continues an interrupted training from the last one).
@@ -36,7 +38,7 @@ from ..data import list_sequences, read_sequence
 from ..structures import TrackSet
 from ..utils.io import atomic_write
 from . import autolabel_stages as stages
-from .autolabel_records import StageSummary, gather_outcomes, tally, up_to_date
+from .autolabel_records import StageSummary, file_key, gather_outcomes, tally, up_to_date
 
 
 @dataclass
@@ -62,6 +64,57 @@ def missing_models(settings: dict) -> List[Tuple[str, str]]:
     if ref is not None and not os.path.isfile(ref['checkpoint']):
         out.append(('refiner.checkpoint', ref['checkpoint']))
     return out
+
+
+def model_inputs(settings: dict) -> Dict[str, dict]:
+    """What each trainable model is made from, by field (JSON-able): the detector its config
+    and options; the rescorer the detector (with its checkpoint's bytes) and the tracker; the
+    refiner those, the proposal recipe, the track-data options and its own config. Recorded
+    in ``<file>.trained_on.json`` when a model is trained."""
+    det = settings['detector']
+    det_in = {k: v for k, v in det.items() if k != 'checkpoint'}
+    tracks_in = dict(detector=det_in, tracker=settings['tracker'], detector_bytes=(
+        file_key(det['checkpoint']) if det['type'] == 'mmdet3d' else ''))
+    out = {'detector.checkpoint': dict(detector=det_in), 'proposals.rescorer': tracks_in}
+    ref, prop = settings['refiner'], settings['proposals']
+    if ref is not None:
+        out['refiner.checkpoint'] = dict(
+            tracks_in, rescored=bool(prop.get('rescorer')),
+            smoothing_window=prop.get('smoothing_window'), track_data=settings['track_data'],
+            refiner={k: v for k, v in ref.items() if k not in ('checkpoint', 'tta')})
+    return _plain(out)
+
+
+def stale_models(settings: dict) -> List[str]:
+    """One message per existing model file whose ``.trained_on.json`` records other inputs
+    (:func:`model_inputs`) than ``settings`` give — e.g. a rescorer fitted on the tracks of
+    another tracker setting, or a refiner trained before the detector was retrained. Models
+    without a record (trained elsewhere) are not judged."""
+    paths = {'detector.checkpoint': settings['detector'].get('checkpoint'),
+             'proposals.rescorer': settings['proposals'].get('rescorer'),
+             'refiner.checkpoint': (settings['refiner'] or {}).get('checkpoint')}
+    out = []
+    for fld, now in model_inputs(settings).items():
+        path = paths[fld]
+        if not path or not os.path.isfile(path):
+            continue
+        try:
+            with open(path + '.trained_on.json') as fh:
+                then = json.load(fh).get('inputs')
+        except (OSError, ValueError):
+            continue
+        if then is None or then == now:
+            continue
+        differ = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k))
+        out.append(f'{fld} {path}: trained from other {", ".join(differ)} than this config '
+                   f'gives (see {path}.trained_on.json); delete it and give --train-root to '
+                   'train it again')
+    return out
+
+
+def _plain(obj):
+    """``obj`` as JSON would give it back (tuples → lists), for comparing with a record."""
+    return json.loads(json.dumps(obj, sort_keys=True, default=str))
 
 
 def train_missing_models(labeler, train_root: str, work_dir: str, *, resume: bool = False,
@@ -172,7 +225,7 @@ def _fit_proposals(labeler, train_root: str, work_dir: str, names: List[str],
                 pickle.dump(model, fh)
             summ = StageSummary('train rescorer', run=1, seconds=time.perf_counter() - start,
                                 tracks=sum(len(ts) for ts in sets))
-            _record(path, train_root, names, summ)
+            _record(path, train_root, names, summ, labeler.settings, 'proposals.rescorer')
             result.stages[summ.name] = summ
             print(summ.line() + f' -> {path}')
     if 'refiner.checkpoint' in missing:
@@ -245,12 +298,14 @@ def _train_runner(what: str, labeler, model_cfg: dict, work_dir: str, resume: bo
         tmp = dest + '.tmp'
         shutil.copyfile(trained, tmp)
         os.replace(tmp, dest)
-        _record(dest, train_root, names, summ)
+        _record(dest, train_root, names, summ, labeler.settings, f'{what}.checkpoint')
         print(summ.line() + f' -> {dest}')
     return summ
 
 
-def _record(path: str, train_root: str, names: List[str], summ: StageSummary) -> None:
+def _record(path: str, train_root: str, names: List[str], summ: StageSummary,
+            settings: dict, fld: str) -> None:
     with atomic_write(path + '.trained_on.json', 'w') as fh:
         json.dump(dict(train_root=os.path.abspath(train_root), sequences=names,
-                       seconds=round(summ.seconds, 1)), fh, indent=1)
+                       seconds=round(summ.seconds, 1), inputs=model_inputs(settings)[fld]),
+                  fh, indent=1)

@@ -49,7 +49,7 @@ from .autolabel_records import (
     up_to_date,
     write_key,
 )
-from .autolabel_training import missing_models, train_missing_models
+from .autolabel_training import missing_models, stale_models, train_missing_models
 
 #: per-sequence stages in order, with their output folder and file suffix
 SEQUENCE_STAGES = (('detect', 'detections', '.npz'), ('track', 'tracks', '.npz'),
@@ -70,6 +70,8 @@ class AutoLabelResult:
     quality: Optional[str] = None
     #: training sequences that failed (``train_root``; skipped)
     training_errors: Dict[str, str] = field(default_factory=dict)
+    #: existing model files trained from other settings than this run's (printed as warnings)
+    stale_models: List[str] = field(default_factory=list)
 
 
 def stage_list(settings: dict) -> tuple:
@@ -230,6 +232,9 @@ class AutoLabeler:
             result.stages.update(trained.stages)
             result.training_errors = trained.errors
             self.__dict__.pop('_file_key_cache', None)  # the model files changed
+        result.stale_models = stale_models(self.settings)
+        for msg in result.stale_models if rank == 0 else []:
+            print(f'[autolabel] warning: {msg}')
         dirs = {n: os.path.join(seq_root, n) for n in names}
         keys = {n: self.stage_keys(dirs[n]) for n in names}
         if self.settings['detector']['type'] in stages.BATCH_DETECTOR_TYPES:

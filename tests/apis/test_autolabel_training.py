@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from ctrl_plugin.apis import AutoLabeler
+from ctrl_plugin.apis.autolabel_training import stale_models
 from ctrl_plugin.postprocess import TrackRescorer, track_labels
 from ctrl_plugin.structures import SequenceDetections, TrackSet
 from tests.apis.test_autolabel import SMOKE, config, tiny_root  # noqa: F401  (fixture)
@@ -39,6 +40,7 @@ def test_missing_models_are_trained_then_used(tiny_root, tmp_path):  # noqa: F81
     last = (work / 'last_checkpoint').read_text().strip()
     assert (models / 'refiner.pth').read_bytes() == Path(last).read_bytes()
     record = json.loads((models / 'refiner.pth.trained_on.json').read_text())
+    assert record['inputs']['tracker'] == dict(type='BidirectionalImmortalTracker')
     assert record['sequences'] == names and record['seconds'] > 0
     # the rescorer is fitted on every training track (as `rescore_tracks.py fit`)
     model = pickle.load(open(models / 'rescorer.pkl', 'rb'))
@@ -61,6 +63,19 @@ def test_missing_models_are_trained_then_used(tiny_root, tmp_path):  # noqa: F81
                                                              str(tmp_path / 'out2'))
     assert not [k for k in second.stages if k.startswith('train ')]
     assert (models / 'refiner.pth').read_bytes() == before
+    assert second.stale_models == []
+    # another tracker setting: both models were trained on other tracks, and say so
+    other = dict(cfg, tracker=dict(type='BidirectionalImmortalTracker', score_threshold=0.3))
+    stale = stale_models(AutoLabeler(other).settings)
+    assert len(stale) == 2
+    assert stale[0].startswith('proposals.rescorer') and 'tracker' in stale[0]
+    assert stale[1].startswith('refiner.checkpoint') and 'tracker' in stale[1]
+    assert 'track_data' not in stale[1]
+    # a record without inputs (a model trained elsewhere) is not judged
+    record.pop('inputs')
+    (models / 'refiner.pth.trained_on.json').write_text(json.dumps(record))
+    assert [m.split()[0] for m in stale_models(AutoLabeler(other).settings)] == [
+        'proposals.rescorer']
 
 
 def test_training_needs_labelled_sequences(tiny_root, tmp_path):  # noqa: F811

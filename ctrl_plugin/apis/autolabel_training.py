@@ -32,7 +32,7 @@ import pickle
 import shutil
 import time
 from dataclasses import dataclass, field
-from typing import Dict, List, Tuple
+from typing import Callable, Dict, List, Tuple
 
 from ..data import list_sequences, read_sequence
 from ..structures import TrackSet
@@ -51,30 +51,35 @@ class TrainingResult:
     errors: Dict[str, str] = field(default_factory=dict)
 
 
-def missing_models(settings: dict) -> List[Tuple[str, str]]:
-    """``(field, path)`` of every model file the settings name that does not exist."""
-    out = []
+def model_paths(settings: dict) -> Dict[str, str]:
+    """``{field: path}`` of every trainable model file the settings name (the detector only
+    when it is an mmdet3d model)."""
+    out = {}
     det = settings['detector']
-    if det['type'] == 'mmdet3d' and not os.path.isfile(det['checkpoint']):
-        out.append(('detector.checkpoint', det['checkpoint']))
-    rescorer = settings['proposals'].get('rescorer')
-    if rescorer and not os.path.isfile(rescorer):
-        out.append(('proposals.rescorer', rescorer))
-    ref = settings['refiner']
-    if ref is not None and not os.path.isfile(ref['checkpoint']):
-        out.append(('refiner.checkpoint', ref['checkpoint']))
+    if det['type'] == 'mmdet3d':
+        out['detector.checkpoint'] = det['checkpoint']
+    if settings['proposals'].get('rescorer'):
+        out['proposals.rescorer'] = settings['proposals']['rescorer']
+    if settings['refiner'] is not None:
+        out['refiner.checkpoint'] = settings['refiner']['checkpoint']
     return out
 
 
-def model_inputs(settings: dict) -> Dict[str, dict]:
+def missing_models(settings: dict) -> List[Tuple[str, str]]:
+    """``(field, path)`` of every model file the settings name that does not exist."""
+    return [(f, p) for f, p in model_paths(settings).items() if not os.path.isfile(p)]
+
+
+def model_inputs(settings: dict, key_of: Callable[[str], str] = file_key) -> Dict[str, dict]:
     """What each trainable model is made from, by field (JSON-able): the detector its config
-    and options; the rescorer the detector (with its checkpoint's bytes) and the tracker; the
-    refiner those, the proposal recipe, the track-data options and its own config. Recorded
-    in ``<file>.trained_on.json`` when a model is trained."""
+    and options; the rescorer the detector (with its checkpoint's bytes, ``key_of(path)``: a
+    labeler passes its cached file keys) and the tracker; the refiner those, the proposal
+    recipe, the track-data options and its own config. Recorded in
+    ``<file>.trained_on.json`` when a model is trained."""
     det = settings['detector']
     det_in = {k: v for k, v in det.items() if k != 'checkpoint'}
     tracks_in = dict(detector=det_in, tracker=settings['tracker'], detector_bytes=(
-        file_key(det['checkpoint']) if det['type'] == 'mmdet3d' else ''))
+        key_of(det['checkpoint']) if det['type'] == 'mmdet3d' else ''))
     out = {'detector.checkpoint': dict(detector=det_in), 'proposals.rescorer': tracks_in}
     ref, prop = settings['refiner'], settings['proposals']
     if ref is not None:
@@ -85,19 +90,17 @@ def model_inputs(settings: dict) -> Dict[str, dict]:
     return _plain(out)
 
 
-def stale_models(settings: dict) -> List[str]:
+def stale_models(settings: dict, key_of: Callable[[str], str] = file_key) -> List[str]:
     """One message per existing model file whose ``.trained_on.json`` records other inputs
     (:func:`model_inputs`) than ``settings`` give — e.g. a rescorer fitted on the tracks of
     another tracker setting, or a refiner trained before the detector was retrained. Models
     without a record (trained elsewhere) are not judged."""
-    paths = {'detector.checkpoint': settings['detector'].get('checkpoint'),
-             'proposals.rescorer': settings['proposals'].get('rescorer'),
-             'refiner.checkpoint': (settings['refiner'] or {}).get('checkpoint')}
+    inputs = model_inputs(settings, key_of)
     out = []
-    for fld, now in model_inputs(settings).items():
-        path = paths[fld]
-        if not path or not os.path.isfile(path):
+    for fld, path in model_paths(settings).items():
+        if not os.path.isfile(path):
             continue
+        now = inputs[fld]
         try:
             with open(path + '.trained_on.json') as fh:
                 then = json.load(fh).get('inputs')
@@ -225,7 +228,7 @@ def _fit_proposals(labeler, train_root: str, work_dir: str, names: List[str],
                 pickle.dump(model, fh)
             summ = StageSummary('train rescorer', run=1, seconds=time.perf_counter() - start,
                                 tracks=sum(len(ts) for ts in sets))
-            _record(path, train_root, names, summ, labeler.settings, 'proposals.rescorer')
+            _record(path, train_root, names, summ, labeler, 'proposals.rescorer')
             result.stages[summ.name] = summ
             print(summ.line() + f' -> {path}')
     if 'refiner.checkpoint' in missing:
@@ -298,14 +301,15 @@ def _train_runner(what: str, labeler, model_cfg: dict, work_dir: str, resume: bo
         tmp = dest + '.tmp'
         shutil.copyfile(trained, tmp)
         os.replace(tmp, dest)
-        _record(dest, train_root, names, summ, labeler.settings, f'{what}.checkpoint')
+        _record(dest, train_root, names, summ, labeler, f'{what}.checkpoint')
         print(summ.line() + f' -> {dest}')
     return summ
 
 
 def _record(path: str, train_root: str, names: List[str], summ: StageSummary,
-            settings: dict, fld: str) -> None:
+            labeler, fld: str) -> None:
     with atomic_write(path + '.trained_on.json', 'w') as fh:
         json.dump(dict(train_root=os.path.abspath(train_root), sequences=names,
-                       seconds=round(summ.seconds, 1), inputs=model_inputs(settings)[fld]),
+                       seconds=round(summ.seconds, 1),
+                       inputs=model_inputs(labeler.settings, labeler._file_keys)[fld]),
                   fh, indent=1)

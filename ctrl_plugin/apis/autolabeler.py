@@ -232,7 +232,7 @@ class AutoLabeler:
             result.stages.update(trained.stages)
             result.training_errors = trained.errors
             self.__dict__.pop('_file_key_cache', None)  # the model files changed
-        result.stale_models = stale_models(self.settings)
+        result.stale_models = stale_models(self.settings, self._file_keys)
         for msg in result.stale_models if rank == 0 else []:
             print(f'[autolabel] warning: {msg}')
         dirs = {n: os.path.join(seq_root, n) for n in names}

@@ -6,7 +6,7 @@
 # post-processing's quality targets and the refiner's speed benchmark. Stages, end to end:
 #   (PandaSet's conversion and statistics: tools/run_main.sh)
 #   1. the synthetic benchmark: generate (or reuse) the `bench` preset (train / val / test);
-#   2. per split: simulated base detections (DETECTOR preset, default waymo_offline_v2),
+#   2. per split: simulated base detections (DETECTOR preset, default waymo_offline_v3),
 #      bidirectional immortal tracking, the points-free baselines (temporal smoothing; the
 #      rescoring classifier fitted on the train split's tracks; smoothing of the rescored
 #      tracks) and the track databases of the refiner's proposals; val and test are scored;
@@ -32,7 +32,7 @@ bash tools/install.sh
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 SYNTH=${SYNTH:-data/synthetic}
 BENCH=${BENCH:-bench}
-DETECTOR=${DETECTOR:-waymo_offline_v2}
+DETECTOR=${DETECTOR:-waymo_offline_v3}
 PROPOSALS=${PROPOSALS:-smoothed_rescored}
 TRACKER=${TRACKER:-default}
 case "$TRACKER" in default|paper) ;;

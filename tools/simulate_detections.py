@@ -29,7 +29,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('gt', help='directory of sequences')
     parser.add_argument('--out', required=True)
     parser.add_argument('--preset', default=DEFAULT_PRESET, choices=sorted(PRESETS),
-                        help='detector error model (waymo_offline: v1, before issue 11)')
+                        help='detector error model (default v3; waymo_offline_v2, '
+                        'waymo_offline: the earlier models)')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--from-results', help='mmdet3d results pickle to convert instead')
     return parser.parse_args(argv)

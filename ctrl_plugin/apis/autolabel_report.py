@@ -66,24 +66,50 @@ def _quality_table(seqs: List[Sequence], out_dir: str, proposals: dict) -> tuple
             rep = evaluate_all(gt, pred, with_mot=False)
         else:
             sets = [TrackSet.load(p) for p in paths]
-            rep = evaluate_all(gt, trackset_eval_set(seqs, sets), with_mot=True)
-        reports.append((title, rep))
+            pred = trackset_eval_set(seqs, sets)
+            rep = evaluate_all(gt, pred, with_mot=True)
+        reports.append((title, rep, pred))
         if folder == 'tracks':
             for name, fn in _baselines(proposals):
-                reports.append((name, evaluate_all(gt, trackset_eval_set(
-                    seqs, [fn(ts) for ts in sets]), with_mot=True)))
+                base = trackset_eval_set(seqs, [fn(ts) for ts in sets])
+                reports.append((name, evaluate_all(gt, base, with_mot=True), base))
     for c in ('Car', 'Pedestrian', 'Cyclist'):
-        for title, rep in reports:
+        for title, rep, _ in reports:
             ins = rep.inspection.get(c)
             if ins is None:
                 continue
             mot = rep.mot.get(c) if rep.mot else None
             rows.append([c, title, f'{100 * rep.det_3d.aph[(c, 2)]:.2f}', f'{ins.t_fn_pct:.2f}',
                          f'{ins.h_tp_pct:.2f}', 'n/a' if mot is None else f'{100 * mot.mota:.2f}'])
-    text = stage_table([(title, rep.flat()) for title, rep in reports], reference='proposals',
+    text = stage_table([(title, rep.flat()) for title, rep, _ in reports],
+                       reference='proposals',
                        title='every stage against the GT (ΔL2 APH: against the proposals, '
                        'the refiner\'s input)')
+    text += '\n\n' + error_table(gt, reports)
     return head, rows, text
+
+
+def error_table(gt, reports: list) -> str:
+    """The error decomposition: per class and stage, the rms of the errors of the matched
+    boxes (:func:`~ctrl_plugin.evaluation.functional.detector_errors.error_decomposition`:
+    matched by BEV centre distance, errors in the GT box frame) beside T-FN and H-FP."""
+    from ..evaluation.functional.detector_errors import COMPONENTS, error_decomposition
+    stats = [(title, rep, error_decomposition(gt, pred)) for title, rep, pred in reports]
+    head = (f'{"class":<12}{"stage":<30}' + ''.join(f'{c:>8}' for c in COMPONENTS)
+            + f'{"matched":>9}{"T-FN%":>8}{"H-FP%":>8}')
+    lines = ['error decomposition: rms of the matched boxes\' errors (m; size relative; yaw '
+             'rad, after folding π flips), matched by BEV centre distance', head,
+             '-' * len(head)]
+    for c in ('Car', 'Pedestrian', 'Cyclist'):
+        for title, rep, st in stats:
+            ins = rep.inspection.get(c)
+            if c not in st or ins is None:
+                continue
+            comp = st[c].components
+            lines.append(f'{c:<12}{title[:29]:<30}' + ''.join(
+                f'{comp[k].rms:>8.3f}' for k in COMPONENTS) + f'{st[c].matched:>9d}'
+                f'{ins.t_fn_pct:>8.2f}{ins.h_fp_pct:>8.2f}')
+    return '\n'.join(lines)
 
 
 def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int) -> list:

@@ -63,12 +63,12 @@ def detect(seq: Sequence, cfg: dict) -> SequenceDetections:
     ``simulated`` or ``directory``)."""
     kind = cfg['type']
     if kind == 'simulated':
-        from ..detection import PRESETS, SimulatedDetector
+        from ..detection import DEFAULT_PRESET, PRESETS, SimulatedDetector
         if any(f.gt is None for f in seq.frames):
             raise ValueError(f'sequence {seq.name!r}: the simulated detector needs GT in every '
                              'frame (it perturbs the GT); use detector.type="directory" or '
                              '"results" for unlabelled sequences')
-        preset = cfg.get('preset', 'waymo_offline_v2')
+        preset = cfg.get('preset', DEFAULT_PRESET)
         if preset not in PRESETS:
             raise ValueError(f'detector.preset: unknown {preset!r}; choose from '
                              f'{sorted(PRESETS)}')

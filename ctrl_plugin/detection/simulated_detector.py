@@ -47,6 +47,14 @@ from .persistent_clutter import (
     site_detections,
     step_state,
 )
+from .visibility_errors import (
+    VisibilityErrorModel,
+    box_visibility,
+    latent_quality,
+    new_track_state,
+    perturb_box,
+    step_track_state,
+)
 
 
 @dataclass
@@ -103,6 +111,7 @@ class SimulatedDetectorConfig:
     ground_clearance: float = 0.4
     fp_quality_beta: Optional[tuple] = None
     persistent: Optional[PersistentClutterConfig] = None
+    visibility: Optional[Dict[int, VisibilityErrorModel]] = None
 
 
 def _v2() -> SimulatedDetectorConfig:
@@ -114,8 +123,32 @@ def _v2() -> SimulatedDetectorConfig:
                                            quality_beta=(2.5, 3.5)))
 
 
-PRESETS = {'waymo_offline': SimulatedDetectorConfig(), 'waymo_offline_v2': _v2()}
-DEFAULT_PRESET = 'waymo_offline_v2'
+def _v3() -> SimulatedDetectorConfig:
+    """Preset ``waymo_offline_v3``: v2's detection and false-positive models, box errors
+    from what the sensor sees (:mod:`.visibility_errors`) and scores only as informative about
+    box quality as a real detector's (tuned on the bench train seeds with
+    ``benchmarks/bench_detector_realism.py``)."""
+    cfg = _v2()
+    cfg.visibility = {
+        0: VisibilityErrorModel(),
+        1: VisibilityErrorModel(
+            pull=(0.10, 0.10), extent_gain=(0.0, 0.0), bias_centre=(0.025, 0.022),
+            drift_centre=(0.04, 0.035), white_centre=(0.05, 0.045), n_ref=30.0,
+            bias_z=0.03, drift_z=0.035, white_z=0.03, bias_size=(0.21, 0.19, 0.045),
+            drift_size=0.05, white_size=0.02, bias_yaw=0.09, drift_yaw=0.12, white_yaw=0.15,
+            flip_prob=0.04, score_weight=0.0),
+        2: VisibilityErrorModel(
+            pull=(0.04, 0.06), extent_gain=(0.03, 0.0), bias_centre=(0.02, 0.015),
+            drift_centre=(0.04, 0.03), white_centre=(0.06, 0.04), n_ref=30.0,
+            bias_z=0.035, drift_z=0.04, white_z=0.035, bias_size=(0.05, 0.19, 0.04),
+            drift_size=0.015, white_size=0.01, bias_yaw=0.02, drift_yaw=0.04, white_yaw=0.07,
+            flip_prob=0.001, score_weight=0.7)}
+    return cfg
+
+
+PRESETS = {'waymo_offline': SimulatedDetectorConfig(), 'waymo_offline_v2': _v2(),
+           'waymo_offline_v3': _v3()}
+DEFAULT_PRESET = 'waymo_offline_v3'
 
 
 class SimulatedDetector:
@@ -157,7 +190,7 @@ class SimulatedDetector:
                 points, gt_index = sampled.pop(i)
             elif load_points:
                 points = seq.load_points(i)
-                if pc is not None:
+                if pc is not None or cfg.visibility is not None:
                     gt_index = self._gt_index(points, frame.gt)
             else:
                 points = None
@@ -197,6 +230,8 @@ class SimulatedDetector:
             state[tid] = dict(scale=1.0 + rng.normal(0, m.bias_size, 3),
                               dz=rng.normal(0, m.bias_z), dyaw=rng.normal(0, m.bias_yaw),
                               drift=np.zeros(2), blackout=0)
+            if self.config.visibility is not None:
+                state[tid]['v3'] = new_track_state(self.config.visibility[label], rng)
         return state[tid]
 
     def _frame(self, gt, points, gt_index, state, rng, cfg) -> FrameDetections:
@@ -206,8 +241,11 @@ class SimulatedDetector:
             m = cfg.classes[label]
             st = self._track_state(str(gt.track_ids[j]), label, rng, state)
             # the drift evolves every frame, seen or not
-            st['drift'] = m.drift_rho * st['drift'] + math.sqrt(1 - m.drift_rho ** 2) * \
-                rng.normal(0, m.drift_sigma, 2)
+            if 'v3' in st:
+                step_track_state(st['v3'], cfg.visibility[label], rng)
+            else:
+                st['drift'] = m.drift_rho * st['drift'] + math.sqrt(1 - m.drift_rho ** 2) * \
+                    rng.normal(0, m.drift_sigma, 2)
             if st['blackout'] > 0:
                 st['blackout'] -= 1
                 continue
@@ -218,12 +256,24 @@ class SimulatedDetector:
             p = m.p_zero if n == 0 else m.p_max / (1 + math.exp(
                 -m.k * (math.log1p(n) - math.log1p(m.n50))))
             if rng.random() < p:
-                kept.append((j, label, self._noisy_box(gt.bboxes_3d[j], n, st, m, rng), n))
+                if 'v3' in st:
+                    vm = cfg.visibility[label]
+                    vis = (box_visibility(points[gt_index == j], gt.bboxes_3d[j])
+                           if gt_index is not None else None)
+                    box = perturb_box(gt.bboxes_3d[j], n, vis, st['v3'], vm, rng)
+                    q = latent_quality(float(np.hypot(*(box[:2] - gt.bboxes_3d[j, :2]))),
+                                       st['v3'], vm)
+                    kept.append((j, label, box, n, q))
+                else:
+                    kept.append((j, label, self._noisy_box(gt.bboxes_3d[j], n, st, m, rng),
+                                 n, None))
         boxes, scores, labels = [], [], []
         if kept:
             noisy = np.array([k[2] for k in kept])
-            true_iou = iou_3d(noisy, gt.bboxes_3d[[k[0] for k in kept]], aligned=True)
-            for (_, label, box, n), q in zip(kept, true_iou):
+            # v1 / v2: the score's quality is the true 3D IoU; v3: the latent quality
+            true_iou = (iou_3d(noisy, gt.bboxes_3d[[k[0] for k in kept]], aligned=True)
+                        if kept[0][4] is None else [k[4] for k in kept])
+            for (_, label, box, n, _), q in zip(kept, true_iou):
                 score = self._score(q, n, rng)
                 if rng.random() < cfg.classes[label].confusion:
                     label = int(rng.choice([c for c in (0, 1, 2) if c != label and c != 0]

@@ -9,7 +9,10 @@ Presets (the seeds of all splits are disjoint; val is for choosing, test is run 
 finished change and reported, train seeds alone are used for tuning):
 
 * ``tiny``: 1 train + 1 val sequence × 20 frames, few agents — for tests (seconds).
-* ``bench``: 8 train + 4 val + 4 test sequences × 200 frames — the benchmark.
+* ``bench``: 8 train + 4 val + 4 test sequences × 200 frames — the benchmark (vehicles keep
+  their distance: :attr:`~.world.WorldConfig.car_following`).
+* ``bench_v2``: ``bench`` without car following (the world of the detector-v2 numbers).
+* ``bench_crossing``: the bench world plus fast road-crossing cyclists (val and test).
 * ``bench_v1``: ``bench`` with the world before issue 11 (clutter reflectivity one constant
   per kind: intensity alone told clutter from agents), to reproduce the v1 numbers.
 """
@@ -58,10 +61,12 @@ PRESETS: Dict[str, SynthConfig] = {
                                           num_walls=4, num_blobs=8),
                         lidar=LidarConfig(azimuth_steps=1000),
                         splits={'train': [0], 'val': [1000]}),
-    'bench': SynthConfig(splits=dict(BENCH_SPLITS)),
-    # the bench world plus 12 fast road-crossing cyclists per sequence (issue 15), same seeds
-    'bench_crossing': SynthConfig(world=WorldConfig(num_fast_crossers=12),
+    'bench': SynthConfig(world=WorldConfig(car_following=True), splits=dict(BENCH_SPLITS)),
+    # the bench world plus 12 fast road-crossing cyclists per sequence, same seeds
+    'bench_crossing': SynthConfig(world=WorldConfig(num_fast_crossers=12, car_following=True),
                                   splits={k: v for k, v in BENCH_SPLITS.items() if k != 'train'}),
+    # the bench world before car following (cars of one lane drive through each other)
+    'bench_v2': SynthConfig(splits=dict(BENCH_SPLITS)),
     # the world before issue 11 (clutter reflectivity one constant per kind), same seeds
     'bench_v1': SynthConfig(world=WorldConfig(clutter_reflectivity=None),
                             splits=dict(BENCH_SPLITS)),
@@ -147,7 +152,7 @@ def generate_frames(seed: int, cfg: Optional[SynthConfig] = None) -> Iterator[Fr
 
 #: WorldConfig fields added after sequences were cached: at these values they are left out of
 #: :func:`config_hash`, so the cached worlds stay valid (the world is the same)
-_HASH_NEUTRAL_DEFAULTS = {'num_fast_crossers': 0}
+_HASH_NEUTRAL_DEFAULTS = {'num_fast_crossers': 0, 'car_following': False}
 
 
 def config_hash(cfg: SynthConfig) -> str:

@@ -25,7 +25,17 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from . import shapes
+from .traffic import (
+    FOLLOW_MAX_ACCEL,
+    FOLLOW_MIN_GAP,
+    FOLLOW_TIME_GAP,
+    Leader,
+    follow_leader,
+    end_overlaps,
+)
 
+#: a turning car leaves the scene at this distance of its centre from the road centre (m)
+TURN_EXIT_OFFSET = 7.0
 #: fraction of the GT box (l and w, h) that an agent's mesh fills
 MESH_FILL = (0.94, 0.97)
 # (mean, std) of l, w, h per class, metres (Waymo-like)
@@ -57,6 +67,14 @@ class WorldConfig:
             of the tracker (issue 15); drawn from a stream of their own after everything else,
             so a world with them is the same world plus the crossers. They stay on for a
             single crossing (kerb to kerb plus 10 m each side).
+        car_following: vehicles keep their distance (the world of the v3 bench). A car
+            brakes behind a slower or stopped car of its lane (speed bounded by the gap:
+            ``(gap − FOLLOW_MIN_GAP) / FOLLOW_TIME_GAP``, acceleration by ``FOLLOW_MAX_ACCEL``),
+            parked cars of one side are spaced apart, turning cars turn right (to their own
+            side) and leave the scene once their centre is ``TURN_EXIT_OFFSET`` m off the
+            road centre, and a vehicle that would still overlap another (BEV) leaves the
+            scene from that frame on (see :func:`vehicle_overlaps`). Off: cars of one lane
+            may drive through each other (the worlds of the v1 / v2 bench).
     """
 
     num_frames: int = 200
@@ -75,6 +93,7 @@ class WorldConfig:
     num_blobs: int = 30
     clutter_reflectivity: Optional[Tuple[float, float]] = (0.1, 0.9)
     num_fast_crossers: int = 0
+    car_following: bool = False
 
 
 @dataclass
@@ -152,6 +171,8 @@ class World:
         self.slope = rng.uniform(-0.01, 0.01, 2)
         self.agents: List[Agent] = []
         self.statics: List[StaticObject] = []
+        self.turning_ids = set()  # car following: the cars that turn off the road
+        self.vehicles_removed = 0  # car following: vehicles that left to end an overlap
         self._make_agents()
         self._make_clutter()
         if c.clutter_reflectivity is not None:
@@ -161,6 +182,8 @@ class World:
                 obj.reflectivity = float(own.uniform(lo, hi))
         if c.num_fast_crossers:
             self._make_fast_crossers(np.random.default_rng([seed, 15485863]))
+        if c.car_following:
+            self.vehicles_removed = end_overlaps(self.agents, self.turning_ids)
 
     # -- ground ---------------------------------------------------------------------------
     def ground_z(self, x, y):
@@ -232,6 +255,7 @@ class World:
         s_lo, s_hi = self.span
         lanes = [-1.75, -5.25, 1.75, 5.25]
         lane_speed = {d: rng.uniform(6.0, 14.0) for d in lanes}
+        lane_cars = {d: [] for d in lanes}  # car following: (agent, s, v, turning)
         for k in range(c.num_moving_cars):
             d = lanes[k % 4]
             reverse = d > 0
@@ -242,11 +266,27 @@ class World:
             travel = np.concatenate([[0.0], np.cumsum(v[:-1] * c.dt)])
             s = s0 - travel if reverse else s0 + travel
             agent = self._add(0, s, np.full(len(t), d), reverse)
-            if rng.random() < c.turning_fraction:
+            turning = rng.random() < c.turning_fraction
+            if c.car_following:
+                lane_cars[d].append((agent, s, v, turning))
+            elif turning:
                 self._turn_off(agent, v)
+        if c.car_following:
+            for d, cars in lane_cars.items():
+                self._follow_lane(d, cars)
+        parked = {-9.6: [], 9.6: []}
         for k in range(c.num_parked_cars):
             d = rng.choice([-9.6, 9.6])
-            s = np.full(len(t), rng.uniform(s_lo, s_hi))
+            s0 = rng.uniform(s_lo, s_hi)
+            if c.car_following:  # 6.5 m apart at least (centres), a few tries
+                for _ in range(20):
+                    if all(abs(s0 - o) >= 6.5 for o in parked[float(d)]):
+                        break
+                    s0 = rng.uniform(s_lo, s_hi)
+                else:
+                    continue
+                parked[float(d)].append(s0)
+            s = np.full(len(t), s0)
             self._add(0, s, np.full(len(t), d), bool(rng.random() < 0.5),
                       active=np.ones(len(t), bool))
         for _ in range(c.num_pedestrians):
@@ -292,11 +332,16 @@ class World:
             agent.yaw = (h - side * math.pi / 2 + math.pi) % (2 * math.pi) - math.pi
             agent.x, agent.y = x, y
 
-    def _turn_off(self, agent: Agent, v: np.ndarray) -> None:
-        """From a random frame on, the car turns at constant rate by ±90° and drives on."""
+    def _turn_off(self, agent: Agent, v: np.ndarray, k0: Optional[int] = None,
+                  sign: Optional[float] = None) -> None:
+        """From frame ``k0`` (random if None) on, the car turns at constant rate by ±90°
+        (``sign`` −1: right, clockwise; random if None) and drives on."""
         n = len(agent.x)
-        k0 = int(self.rng.integers(n // 4, 3 * n // 4))
-        omega = self.rng.choice([-1.0, 1.0]) * max(v[k0], 3.0) / 9.0
+        if k0 is None:
+            k0 = int(self.rng.integers(n // 4, 3 * n // 4))
+        if sign is None:
+            sign = self.rng.choice([-1.0, 1.0])
+        omega = sign * max(v[k0], 3.0) / 9.0
         x, y, yaw = agent.x.copy(), agent.y.copy(), agent.yaw.copy()
         turned = 0.0
         for k in range(k0 + 1, n):
@@ -310,6 +355,44 @@ class World:
             y[k] = y[k - 1] + v[k - 1] * self.cfg.dt * math.sin(yaw[k - 1])
         agent.x, agent.y = x, y
         agent.yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
+
+    def _road_frame(self, x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Arc length ``s`` and lateral offset ``d`` of world points (nearest road sample)."""
+        r = self.road
+        dist = np.hypot(x[:, None] - r.x[None], y[:, None] - r.y[None])
+        k = np.argmin(dist, axis=1)
+        h = r.heading[k]
+        dx, dy = x - r.x[k], y - r.y[k]
+        return r.s[k] + np.cos(h) * dx + np.sin(h) * dy, -np.sin(h) * dx + np.cos(h) * dy
+
+    def _follow_lane(self, d: float, cars: list) -> None:
+        """Car following in the lane at offset ``d`` (see :class:`WorldConfig`): front to
+        back, each car's speed is bounded by the gap to the car ahead while that car is in
+        the lane; then the turning cars turn right and leave the scene off the road."""
+        n, dt = self.cfg.num_frames, self.cfg.dt
+        direction = -1.0 if d > 0 else 1.0  # progress along the lane = direction · s
+        cars = sorted(cars, key=lambda c: -direction * c[1][0])
+        lead = None  # the car ahead: Leader(progress, in lane, half length)
+        for agent, s_want, v_want, turning in cars:
+            k0 = int(self.rng.integers(n // 4, 3 * n // 4)) if turning else None
+            half = agent.size[0] / 2
+            p, v = follow_leader(direction * s_want[0], v_want, dt, lead, half)
+            s = direction * p
+            x, y, h = self.road.point(s, np.full(n, d))
+            agent.x, agent.y = x, y
+            agent.yaw = (h + (math.pi if d > 0 else 0.0) + math.pi) % (2 * math.pi) - math.pi
+            in_lane = np.ones(n, bool)
+            if turning:
+                self.turning_ids.add(agent.track_id)
+                self._turn_off(agent, v, k0, -1.0)
+                s_now, d_now = self._road_frame(agent.x, agent.y)
+                p = direction * s_now
+                in_lane = np.abs(d_now - d) < 2.5
+                gone = (np.arange(n) > k0) & (np.abs(d_now) > TURN_EXIT_OFFSET)
+                agent.active = agent.active & ~np.maximum.accumulate(gone)
+            # the car ahead stays an obstacle while in the lane, also where it is not
+            # active (a short-lived agent's trajectory still exists)
+            lead = Leader(p, in_lane, half)
 
     # -- clutter --------------------------------------------------------------------------
     def _make_clutter(self) -> None:
@@ -332,3 +415,4 @@ class World:
         x, y, h = self.road.point(np.array([s]), np.array([d]))
         self.statics.append(StaticObject(kind, float(x[0]), float(y[0]),
                                          float(h[0] + yaw_offset), mesh, reflectivity))
+

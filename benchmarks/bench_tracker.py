@@ -89,12 +89,12 @@ PAPER_VARIANTS = {
     'forward + fill + ext': dict(PAPER_SETTINGS, backtrace=False),
 }
 PAPER, OURS = 'bidirectional, paper', 'bidirectional, default'
-MAIN_DETS = 'work_dirs/main/waymo_offline_v2_smoothed_rescored/dets'
+MAIN = 'work_dirs/main/simulated'  # the main job's outputs (tools/run_main.sh)
 DEFAULT_SUITES = [
-    f'bench val=data/synthetic/bench/val,{MAIN_DETS}/val',
+    f'bench val=data/synthetic/bench/val,{MAIN}/val/detections',
     'bench_crossing val=data/synthetic/bench_crossing/val,work_dirs/crossing/dets/val',
-    f'bench val, no poses=data/synthetic/bench/val,{MAIN_DETS}/val,nopose',
-    'pandaset_002=data/sequences,work_dirs/pandaset/dets',
+    f'bench val, no poses=data/synthetic/bench/val,{MAIN}/val/detections,nopose',
+    f'pandaset_002=data/sequences,{MAIN}/pandaset/detections',
 ]
 CLASSES = ('Car', 'Pedestrian', 'Cyclist')
 

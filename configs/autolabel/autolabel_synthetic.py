@@ -1,16 +1,18 @@
 # Auto-labelling with models trained on the synthetic bench (the main job, `bash
 # tools/run_main.sh`, trains them with `tools/autolabel.py ... --train-root
-# data/synthetic/bench/train` when the files below do not exist): simulated detector v2, the
-# default tracker, proposals = rescoring + smoothing (the best points-free baseline), the
-# synthetic refiner with Track TTA, then empty-box removal (below).
+# data/synthetic/bench/train` when the files below do not exist): simulated detector v3 (the
+# base's default), the default tracker, proposals = rescoring + smoothing (the best
+# points-free baseline), the synthetic refiner with Track TTA, then empty-box removal (below).
 _base_ = ['../_base_/autolabel.py']
 
 models = 'work_dirs/main/models'
 proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
                checkpoint=f'{models}/refiner.pth', tta=True)
-# Track TTA on, empty-box removal on, automatic TCO off — the choice on bench val: TTA +1.3
-# vehicle L2 APH, empty removal +0.55 for pedestrians, automatic TCO -0.57 vehicle L2 APH and
-# -1.45 / -0.92 strict L1 AP for vehicles / cyclists (README "Post-processing"), for 10 min
-# per 800 frames on 2 cores. The base's list (configs/_base_/autolabel.py) turns TCO back on.
+# Track TTA on, empty-box removal on, automatic TCO off — the choice on bench val with
+# detector v3 (the same refiner checkpoint each time; README "Results on the v3 bench"): TTA
+# +0.05 / +0.08 / −0.02 refined L2 APH (Car / Ped / Cyc) for 100 s more per 800 frames;
+# automatic TCO −0.85 vehicle L2 APH and −1.87 vehicle strict L2 AP (cyclists +0.24 / +0.62)
+# for about 13 min per 800 frames (2 shared cores). The base's list
+# (configs/_base_/autolabel.py) turns TCO back on.
 postprocess = [dict(type='EmptyBoxRemover', min_points=1)]

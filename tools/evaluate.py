@@ -16,8 +16,6 @@ import json
 import os
 import sys
 
-import numpy as np
-
 from ctrl_plugin.data import read_sequences
 from ctrl_plugin.evaluation.functional import (
     detections_eval_set,
@@ -28,6 +26,7 @@ from ctrl_plugin.evaluation.functional import (
     trackset_eval_set,
 )
 from ctrl_plugin.structures import SequenceDetections, TrackSet
+from ctrl_plugin.utils.io import npz_members
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -70,8 +69,7 @@ def load_predictions(pred_dir: str, sequences, allow_extra: bool = False):
         path = os.path.join(pred_dir, f'{seq.name}.npz')
         if not os.path.isfile(path):
             continue
-        with np.load(path, allow_pickle=False) as data:
-            kind = 'tracks' if 'track_ids' in data.files else 'detections'
+        kind = 'tracks' if 'track_ids' in npz_members(path, 'prediction file') else 'detections'
         kinds.add(kind)
         items.append(TrackSet.load(path) if kind == 'tracks' else SequenceDetections.load(path))
     if len(kinds) > 1:

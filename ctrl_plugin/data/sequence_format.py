@@ -160,6 +160,15 @@ def read_sequence(path: PathLike) -> Sequence:
     name = meta.get('sequence_name', os.path.basename(os.path.normpath(path)))
     frames = [_frame_record(info, i, f'{info_path}: data_list[{i}]')
               for i, info in enumerate(content['data_list'])]
+    classes = meta.get('classes')
+    if isinstance(classes, (list, tuple)):
+        for i, frame in enumerate(frames):
+            bad = np.nonzero(frame.gt.labels >= len(classes))[0] if frame.gt is not None else []
+            if len(bad):
+                j = int(bad[0])
+                raise ValueError(f'{info_path}: data_list[{i}].instances[{j}].bbox_label_3d: '
+                                 f'{int(frame.gt.labels[j])} is outside the sequence\'s '
+                                 f'{len(classes)} classes {list(classes)}')
     try:
         return Sequence(name, frames, path, meta)
     except ValueError as err:

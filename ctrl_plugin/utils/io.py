@@ -72,6 +72,20 @@ def atomic_directory(path: PathLike) -> Iterator[str]:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def npz_members(path: PathLike, what: str = 'file') -> list:
+    """Member names of the ``.npz`` at ``path`` (nothing else is read); the errors of
+    :func:`read_npz` (FileNotFoundError, ValueError naming ``what`` and the file)."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'{what} {path} does not exist')
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return list(data.files)
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, pickle.UnpicklingError) as err:
+        raise ValueError(f'{what} {path}: unreadable (truncated, empty or not an .npz): '
+                         f'{err}') from err
+
+
 def read_npz(path: PathLike, names: Optional[Sequence[str]] = None, what: str = 'file',
              optional: Sequence[str] = ()) -> Dict[str, Any]:
     """Members of the ``.npz`` at ``path`` as arrays, each read once (indexing an ``NpzFile``

@@ -232,3 +232,29 @@ def test_no_detections_in_any_frame_gives_no_tracks(tiny_sequence):
     _, seq = tiny_sequence
     empty = SequenceDetections('tiny', [FrameDetections.empty() for _ in seq.frames])
     assert len(track_sequence(empty, seq.timestamps, seq.poses)) == 0
+
+
+@pytest.mark.parametrize('damage', ['truncate', 'empty'])
+def test_evaluate_names_a_damaged_prediction_file(tiny_sequence, tmp_path, damage):
+    from tests.conftest import load_tool
+    root, seq = tiny_sequence
+    pred = tmp_path / 'pred'
+    pred.mkdir()
+    dets = SimulatedDetector().detect_sequence(seq)
+    dets.save(pred / f'{seq.name}.npz')
+    path = pred / f'{seq.name}.npz'
+    path.write_bytes(b'' if damage == 'empty' else path.read_bytes()[:100])
+    with pytest.raises(ValueError, match=f'prediction file {path}: unreadable'):
+        load_tool('evaluate', 'tools').main(['--gt', str(root), '--pred', str(pred)])
+
+
+def test_gt_label_outside_the_class_list_is_refused(tiny_sequence):
+    import mmengine
+    root, seq = tiny_sequence
+    info = Path(seq.root) / 'sequence.pkl'
+    content = mmengine.load(str(info))
+    content['data_list'][2]['instances'][0]['bbox_label_3d'] = 7
+    mmengine.dump(content, str(info))
+    with pytest.raises(ValueError, match=r'data_list\[2\]\.instances\[0\]\.bbox_label_3d: 7 is '
+                       r'outside the sequence\'s 3 classes'):
+        read_sequence(seq.root)

@@ -107,6 +107,7 @@ def write_sequence(out_root: PathLike, name: str, frames: Iterable[FrameData],
                             + [f'f{k}' for k in range(4, columns or 4)])
         seq = Sequence(name, records, tmp, metainfo)
         dump_index(seq, tmp)
+        read_sequence(tmp)  # what a reader would refuse is not written
     return read_sequence(final)
 
 
@@ -121,6 +122,7 @@ def write_sequence_index(seq: Sequence, out_root: PathLike) -> Sequence:
     final = os.path.join(os.fspath(out_root), seq.name)
     with atomic_directory(final) as tmp:
         dump_index(Sequence(seq.name, frames, tmp, seq.metainfo), tmp)
+        read_sequence(tmp)  # what a reader would refuse is not written
     return read_sequence(final)
 
 

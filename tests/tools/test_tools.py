@@ -140,7 +140,7 @@ def test_track_refuses_detections_of_another_sequence(tiny_sequence, tmp_path):
 
 def test_gt_classes_are_mapped_by_name(tmp_path):
     """A sequence whose metainfo lists its classes in another order is scored by class name;
-    a GT label outside its class list names the sequence and frame."""
+    a GT label outside its class list is refused, naming the frame and instance."""
     import json
 
     from ctrl_plugin.data import write_sequence
@@ -161,6 +161,9 @@ def test_gt_classes_are_mapped_by_name(tmp_path):
     assert flat['Car/L1_3D_AP'] == pytest.approx(1.0) and flat['Pedestrian/L1_3D_AP'] is None
     bad = [f._replace(gt=GTInstances(f.gt.bboxes_3d, [5], f.gt.track_ids, f.gt.num_lidar_pts))
            for f in make_frames()]
-    write_sequence(tmp_path / 'bad', 'tiny', bad, {})
-    with pytest.raises(ValueError, match="sequence 'tiny': frame 0: GT label 5 outside"):
-        ev.main(['--gt', str(tmp_path / 'bad'), '--pred', str(dets)])
+    # a GT label outside the class list is refused when written (and when read), naming the
+    # field; nothing is left on disk
+    with pytest.raises(ValueError, match=r'data_list\[0\]\.instances\[0\]\.bbox_label_3d: '
+                       r'5 is outside'):
+        write_sequence(tmp_path / 'bad', 'tiny', bad, {})
+    assert not (tmp_path / 'bad' / 'tiny').exists()

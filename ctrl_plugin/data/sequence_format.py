@@ -18,6 +18,7 @@ A sequence is written into a temporary directory and swapped in only when comple
 error on bad input leaves whatever was there before untouched.
 """
 import os
+from dataclasses import replace
 from typing import Iterable, List, NamedTuple, Optional, Union
 
 import mmengine
@@ -107,8 +108,8 @@ def write_sequence(out_root: PathLike, name: str, frames: Iterable[FrameData],
                             + [f'f{k}' for k in range(4, columns or 4)])
         seq = Sequence(name, records, tmp, metainfo)
         dump_index(seq, tmp)
-        read_sequence(tmp)  # what a reader would refuse is not written
-    return read_sequence(final)
+        written = read_sequence(tmp)  # what a reader would refuse is not written
+    return replace(written, root=final)
 
 
 def write_sequence_index(seq: Sequence, out_root: PathLike) -> Sequence:
@@ -122,8 +123,8 @@ def write_sequence_index(seq: Sequence, out_root: PathLike) -> Sequence:
     final = os.path.join(os.fspath(out_root), seq.name)
     with atomic_directory(final) as tmp:
         dump_index(Sequence(seq.name, frames, tmp, seq.metainfo), tmp)
-        read_sequence(tmp)  # what a reader would refuse is not written
-    return read_sequence(final)
+        written = read_sequence(tmp)  # what a reader would refuse is not written
+    return replace(written, root=final)
 
 
 def dump_index(seq: Sequence, directory: str, infos: Optional[List[dict]] = None) -> None:

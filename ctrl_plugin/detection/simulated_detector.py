@@ -24,9 +24,15 @@ points (all in the frame's ego frame):
   runs of consecutive frames with boxes fitted to their points
   (:mod:`.persistent_clutter`), so FP-born tracks have long multi-observation histories.
 
-Presets: ``waymo_offline_v2`` (the default since issue 11: persistent FPs, overlapping
-scores) and ``waymo_offline`` (v1, kept to reproduce the earlier numbers). Both were tuned on
-the ``bench`` train seeds only (``tools/tune_simulated_detector.py`` prints the statistics).
+* **v3 box errors and scores** (``visibility``): errors from what the sensor sees and a
+  score only partly about the box's quality (:mod:`.visibility_errors`); the score's quality
+  is then the latent of that module instead of the true IoU.
+
+Presets: ``waymo_offline_v3`` (the default: v2's detection and false-positive models with the
+v3 box errors and scores), ``waymo_offline_v2`` (persistent FPs, overlapping scores) and
+``waymo_offline`` (v1), the last two kept to reproduce earlier numbers. All were tuned on the
+``bench`` train seeds only (v3 with ``benchmarks/bench_detector_realism.py``, the others with
+``tools/tune_simulated_detector.py``).
 
 Deterministic for a given ``seed`` and sequence name. Nothing here is used at inference
 of the later stages; it only writes detection files.
@@ -235,7 +241,13 @@ class SimulatedDetector:
         return state[tid]
 
     def _frame(self, gt, points, gt_index, state, rng, cfg) -> FrameDetections:
-        kept = []  # (gt index, label, noisy box, points)
+        kept = []  # (gt index, label, noisy box, points, v3 latent quality or None)
+        inside = None  # v3: the points of GT box j are points[order[lo[j]:hi[j]]]
+        if cfg.visibility is not None and gt_index is not None:
+            order = np.argsort(gt_index, kind='stable')  # stable: each box's points in order
+            lo = np.searchsorted(gt_index[order], np.arange(len(gt)), 'left')
+            hi = np.searchsorted(gt_index[order], np.arange(len(gt)), 'right')
+            inside = (order, lo, hi)
         for j in range(len(gt)):
             label = int(gt.labels[j])
             m = cfg.classes[label]
@@ -258,8 +270,8 @@ class SimulatedDetector:
             if rng.random() < p:
                 if 'v3' in st:
                     vm = cfg.visibility[label]
-                    vis = (box_visibility(points[gt_index == j], gt.bboxes_3d[j])
-                           if gt_index is not None else None)
+                    vis = (None if inside is None else box_visibility(
+                        points[inside[0][inside[1][j]:inside[2][j]]], gt.bboxes_3d[j]))
                     box = perturb_box(gt.bboxes_3d[j], n, vis, st['v3'], vm, rng)
                     q = latent_quality(float(np.hypot(*(box[:2] - gt.bboxes_3d[j, :2]))),
                                        st['v3'], vm)
@@ -272,7 +284,7 @@ class SimulatedDetector:
             noisy = np.array([k[2] for k in kept])
             # v1 / v2: the score's quality is the true 3D IoU; v3: the latent quality
             true_iou = (iou_3d(noisy, gt.bboxes_3d[[k[0] for k in kept]], aligned=True)
-                        if kept[0][4] is None else [k[4] for k in kept])
+                        if cfg.visibility is None else [k[4] for k in kept])
             for (_, label, box, n, _), q in zip(kept, true_iou):
                 score = self._score(q, n, rng)
                 if rng.random() < cfg.classes[label].confusion:

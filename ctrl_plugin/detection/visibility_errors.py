@@ -27,6 +27,8 @@ from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
+from ..geometry import wrap_yaw
+
 
 @dataclass
 class VisibilityErrorModel:
@@ -171,7 +173,7 @@ def perturb_box(gt_box: np.ndarray, num_points: int, vis: Optional[Visibility],
     box[6] += st.bias_yaw + st.drift_yaw + rng.normal(0, m.white_yaw) * shrink
     if rng.random() < m.flip_prob:
         box[6] += math.pi
-    box[6] = (box[6] + math.pi) % (2 * math.pi) - math.pi
+    box[6] = float(wrap_yaw(box[6]))
     return box
 
 

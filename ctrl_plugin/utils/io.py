@@ -72,18 +72,25 @@ def atomic_directory(path: PathLike) -> Iterator[str]:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def npz_members(path: PathLike, what: str = 'file') -> list:
-    """Member names of the ``.npz`` at ``path`` (nothing else is read); the errors of
-    :func:`read_npz` (FileNotFoundError, ValueError naming ``what`` and the file)."""
-    path = os.fspath(path)
+@contextlib.contextmanager
+def _open_npz(path: str, what: str):
+    """``np.load`` of ``path`` with the errors of :func:`read_npz`: FileNotFoundError naming
+    ``what`` and the file; any error of reading it (in the ``with`` body too) a ValueError."""
     if not os.path.isfile(path):
         raise FileNotFoundError(f'{what} {path} does not exist')
     try:
         with np.load(path, allow_pickle=False) as data:
-            return list(data.files)
+            yield data
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, pickle.UnpicklingError) as err:
         raise ValueError(f'{what} {path}: unreadable (truncated, empty or not an .npz): '
-                         f'{err}') from err
+                         f'{err!r}') from err
+
+
+def npz_members(path: PathLike, what: str = 'file') -> list:
+    """Member names of the ``.npz`` at ``path`` (nothing else is read); the errors of
+    :func:`read_npz` (FileNotFoundError, ValueError naming ``what`` and the file)."""
+    with _open_npz(os.fspath(path), what) as data:
+        return list(data.files)
 
 
 def read_npz(path: PathLike, names: Optional[Sequence[str]] = None, what: str = 'file',
@@ -98,16 +105,10 @@ def read_npz(path: PathLike, names: Optional[Sequence[str]] = None, what: str = 
             file and the member (the cause chained) — never a raw ``BadZipFile``/``EOFError``.
     """
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f'{what} {path} does not exist')
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            files = list(data.files)
-            wanted = files if names is None else [*names, *optional]
-            values = {n: data[n] for n in wanted if n in files}
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, pickle.UnpicklingError) as err:
-        raise ValueError(f'{what} {path}: unreadable (truncated, empty or not an .npz): '
-                         f'{err!r}') from err
+    with _open_npz(path, what) as data:
+        files = list(data.files)
+        wanted = files if names is None else [*names, *optional]
+        values = {n: data[n] for n in wanted if n in files}
     missing = [n for n in names or () if n not in values]
     if missing:
         raise ValueError(f'{what} {path}: missing field(s) {missing} (has {sorted(files)})')

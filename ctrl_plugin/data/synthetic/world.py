@@ -61,10 +61,10 @@ class WorldConfig:
             ``U(lo, hi)`` (a stream of its own, so the scenario is otherwise unchanged),
             overlapping the agents' ``U(0.3, 0.9)`` so that intensity alone is no objectness
             cue; ``None``: one constant per kind (pole 0.6, wall 0.25, vegetation 0.15; the
-            worlds before issue 11).
+            ``bench_v1`` world, where intensity alone told clutter from agents).
         num_fast_crossers: cyclists that cross the road at right angles at 8–13 m/s
             (0.8–1.3 m per frame, more than their 0.7 m width) — the fast-relative-motion case
-            of the tracker (issue 15); drawn from a stream of their own after everything else,
+            of the tracker; drawn from a stream of their own after everything else,
             so a world with them is the same world plus the crossers. They stay on for a
             single crossing (kerb to kerb plus 10 m each side).
         car_following: vehicles keep their distance (the world of the v3 bench). A car
@@ -73,7 +73,7 @@ class WorldConfig:
             parked cars of one side are spaced apart, turning cars turn right (to their own
             side) and leave the scene once their centre is ``TURN_EXIT_OFFSET`` m off the
             road centre, and a vehicle that would still overlap another (BEV) leaves the
-            scene from that frame on (see :func:`vehicle_overlaps`). Off: cars of one lane
+            scene from that frame on (:func:`.traffic.end_overlaps`). Off: cars of one lane
             may drive through each other (the worlds of the v1 / v2 bench).
     """
 
@@ -149,6 +149,15 @@ class Road:
         x = np.interp(s, self.s, self.x) - np.sin(h) * d
         y = np.interp(s, self.s, self.y) + np.cos(h) * d
         return x, y, h
+
+    def frame_of(self, x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Arc length ``s`` and lateral offset ``d`` of world points ``(F,)`` (the inverse of
+        :meth:`point`, from the nearest road sample)."""
+        dist = np.hypot(x[:, None] - self.x[None], y[:, None] - self.y[None])
+        k = np.argmin(dist, axis=1)
+        h = self.heading[k]
+        dx, dy = x - self.x[k], y - self.y[k]
+        return self.s[k] + np.cos(h) * dx + np.sin(h) * dy, -np.sin(h) * dx + np.cos(h) * dy
 
 
 class World:
@@ -231,21 +240,25 @@ class World:
             active[start:start + length] = True
         return active
 
-    def _add(self, label: int, s: np.ndarray, d: np.ndarray, reverse: bool,
-             size=None, active=None) -> Agent:
-        size = size or self._size(label)
+    def _road_pose(self, s: np.ndarray, d: np.ndarray, reverse: bool) -> tuple:
+        """World ``x, y`` and heading (wrapped to [−π, π)) of an agent at road coordinates
+        ``s, d`` ``(F,)``, facing against the road direction when ``reverse``."""
         x, y, h = self.road.point(s, d)
         ds = np.gradient(s) if len(s) > 1 else np.zeros(1)
         dd = np.gradient(d) if len(d) > 1 else np.zeros(1)
-        yaw = h + np.arctan2(dd, np.where(np.abs(ds) < 1e-6, 1e-6, np.abs(ds)))
-        if reverse:
-            yaw = h + math.pi - np.arctan2(dd, np.where(np.abs(ds) < 1e-6, 1e-6, np.abs(ds)))
+        turn = np.arctan2(dd, np.where(np.abs(ds) < 1e-6, 1e-6, np.abs(ds)))
+        yaw = h + math.pi - turn if reverse else h + turn
+        return x, y, (yaw + math.pi) % (2 * math.pi) - math.pi
+
+    def _add(self, label: int, s: np.ndarray, d: np.ndarray, reverse: bool,
+             size=None, active=None) -> Agent:
+        size = size or self._size(label)
+        x, y, yaw = self._road_pose(s, d, reverse)
         builder = {0: shapes.car, 1: shapes.pedestrian, 2: shapes.cyclist}[label]
         # the surface sits a little inside its GT box, as real labels enclose their object
         mesh = builder(size[0] * MESH_FILL[0], size[1] * MESH_FILL[0], size[2] * MESH_FILL[1])
         agent = Agent(f'{["car", "ped", "cyc"][label]}_{len(self.agents):03d}', label, size,
-                      x, y, (yaw + math.pi) % (2 * math.pi) - math.pi,
-                      self._active() if active is None else active, mesh,
+                      x, y, yaw, self._active() if active is None else active, mesh,
                       float(self.rng.uniform(0.3, 0.9)))
         self.agents.append(agent)
         return agent
@@ -356,15 +369,6 @@ class World:
         agent.x, agent.y = x, y
         agent.yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
 
-    def _road_frame(self, x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-        """Arc length ``s`` and lateral offset ``d`` of world points (nearest road sample)."""
-        r = self.road
-        dist = np.hypot(x[:, None] - r.x[None], y[:, None] - r.y[None])
-        k = np.argmin(dist, axis=1)
-        h = r.heading[k]
-        dx, dy = x - r.x[k], y - r.y[k]
-        return r.s[k] + np.cos(h) * dx + np.sin(h) * dy, -np.sin(h) * dx + np.cos(h) * dy
-
     def _follow_lane(self, d: float, cars: list) -> None:
         """Car following in the lane at offset ``d`` (see :class:`WorldConfig`): front to
         back, each car's speed is bounded by the gap to the car ahead while that car is in
@@ -377,15 +381,12 @@ class World:
             k0 = int(self.rng.integers(n // 4, 3 * n // 4)) if turning else None
             half = agent.size[0] / 2
             p, v = follow_leader(direction * s_want[0], v_want, dt, lead, half)
-            s = direction * p
-            x, y, h = self.road.point(s, np.full(n, d))
-            agent.x, agent.y = x, y
-            agent.yaw = (h + (math.pi if d > 0 else 0.0) + math.pi) % (2 * math.pi) - math.pi
+            agent.x, agent.y, agent.yaw = self._road_pose(direction * p, np.full(n, d), d > 0)
             in_lane = np.ones(n, bool)
             if turning:
                 self.turning_ids.add(agent.track_id)
                 self._turn_off(agent, v, k0, -1.0)
-                s_now, d_now = self._road_frame(agent.x, agent.y)
+                s_now, d_now = self.road.frame_of(agent.x, agent.y)
                 p = direction * s_now
                 in_lane = np.abs(d_now - d) < 2.5
                 gone = (np.arange(n) > k0) & (np.abs(d_now) > TURN_EXIT_OFFSET)
@@ -415,4 +416,3 @@ class World:
         x, y, h = self.road.point(np.array([s]), np.array([d]))
         self.statics.append(StaticObject(kind, float(x[0]), float(y[0]),
                                          float(h[0] + yaw_offset), mesh, reflectivity))
-

@@ -28,10 +28,12 @@ detections of a frame (ego frames in the project's sequences).
 """
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Mapping, Optional, Sequence
+from typing import Dict, List, Mapping, NamedTuple, Optional, Sequence
 
 import numpy as np
 from scipy.stats import rankdata, spearmanr
+
+from ...geometry import wrap_yaw
 
 #: matching gate of each class, BEV centre distance (m)
 GATES = {'Car': 2.0, 'Pedestrian': 1.0, 'Cyclist': 1.5}
@@ -143,7 +145,7 @@ def box_errors(det: np.ndarray, gt: np.ndarray) -> tuple:
     long, lat = c * dx + s * dy, -s * dx + c * dy
     dz = (det[:, 2] + det[:, 5] / 2) - (gt[:, 2] + gt[:, 5] / 2)
     rel = det[:, 3:6] / gt[:, 3:6] - 1.0
-    wrapped = np.pi - np.mod(np.pi - (det[:, 6] - gt[:, 6]), 2 * np.pi)  # (−π, π]
+    wrapped = wrap_yaw(det[:, 6] - gt[:, 6])  # [−π, π): an exact flip is −π, folded to 0
     flipped = np.abs(wrapped) > np.pi / 2
     folded = np.where(wrapped > np.pi / 2, wrapped - np.pi,
                       np.where(wrapped <= -np.pi / 2, wrapped + np.pi, wrapped))
@@ -285,16 +287,35 @@ def error_decomposition(gt, pred, classes: Sequence[str] = ('Car', 'Pedestrian',
         class name → :class:`ClassErrorStats` (``components[...].rms`` is the decomposition;
         bias / rho1 / ma5 are computed over every GT track with a match).
     """
+    fids = np.array(sorted(gt.frame_keys), np.int64)
     keep = np.asarray(gt.num_points) != 0
-    g_frame, g_boxes = np.asarray(gt.frame_id)[keep], np.asarray(gt.boxes)[keep]
-    g_labels, g_ids = np.asarray(gt.labels)[keep], np.asarray(gt.track_ids)[keep]
-    p_frame = np.asarray(pred.frame_id)
+    g = _by_frame(np.asarray(gt.frame_id)[keep], fids)
+    p = _by_frame(np.asarray(pred.frame_id), fids)
+    g_boxes, g_labels = np.asarray(gt.boxes)[keep][g.order], np.asarray(gt.labels)[keep][g.order]
+    g_ids = np.asarray(gt.track_ids)[keep][g.order]
+    p_boxes, p_scores = np.asarray(pred.boxes)[p.order], np.asarray(pred.scores)[p.order]
+    p_labels = np.asarray(pred.labels)[p.order]
     frames = []
-    for fid in sorted(gt.frame_keys):
-        g, p = g_frame == fid, p_frame == fid
-        seq, idx = gt.frame_keys[fid]
-        frames.append(dict(sequence=seq, frame=idx, gt_boxes=g_boxes[g], gt_labels=g_labels[g],
-                           gt_ids=g_ids[g], det_boxes=np.asarray(pred.boxes)[p],
-                           det_scores=np.asarray(pred.scores)[p],
-                           det_labels=np.asarray(pred.labels)[p]))
+    for k, fid in enumerate(fids):
+        gs, ps = slice(g.lo[k], g.hi[k]), slice(p.lo[k], p.hi[k])
+        seq, idx = gt.frame_keys[int(fid)]
+        frames.append(dict(sequence=seq, frame=idx, gt_boxes=g_boxes[gs], gt_labels=g_labels[gs],
+                           gt_ids=g_ids[gs], det_boxes=p_boxes[ps], det_scores=p_scores[ps],
+                           det_labels=p_labels[ps]))
     return detector_error_stats(frames, classes, gates, min_track_frames=1)
+
+
+class _Groups(NamedTuple):
+    """Rows grouped by frame: the rows of ``fids[k]`` are ``order[lo[k]:hi[k]]`` (in their
+    original order)."""
+
+    order: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def _by_frame(frame_id: np.ndarray, fids: np.ndarray) -> _Groups:
+    order = np.argsort(frame_id, kind='stable')
+    ordered = frame_id[order]
+    return _Groups(order, np.searchsorted(ordered, fids, 'left'),
+                   np.searchsorted(ordered, fids, 'right'))

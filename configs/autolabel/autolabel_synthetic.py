@@ -10,7 +10,7 @@ proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
                checkpoint=f'{models}/refiner.pth', tta=True)
 # Track TTA on, empty-box removal on, automatic TCO off — the choice on bench val with
-# detector v3 (the same refiner checkpoint each time; README "Results on the v3 bench"): TTA
+# detector v3 (the same refiner checkpoint each time; docs/results.md): TTA
 # +0.05 / +0.08 / −0.02 refined L2 APH (Car / Ped / Cyc) for 100 s more per 800 frames;
 # automatic TCO −0.85 vehicle L2 APH and −1.87 vehicle strict L2 AP (cyclists +0.24 / +0.62)
 # for about 13 min per 800 frames (2 shared cores). The base's list

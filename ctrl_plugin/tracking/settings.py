@@ -8,11 +8,11 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-#: the paper's / official ImmortalTracker behaviour (the defaults before issue 15; the README's
-#: pipeline tables before it were made with them)
+#: the paper's / official ImmortalTracker behaviour (the project's first defaults; the README's
+#: earliest pipeline tables were made with them)
 PAPER_SETTINGS = dict(distance_round=False, init_velocity=False, fill_mode='predict',
                       birth_iou=None, recent_first=False, extend_score_decay=0.9)
-#: the issue-15 additions — the defaults, chosen on the bench val split (README, "Tracker"):
+#: our additions — the defaults, chosen on the bench val split (README, "Tracker"):
 #: distance round, velocity from two observations, interpolated gaps, duplicate rule of birth,
 #: recent tracks first, and extensions whose score halves every frame
 OFFLINE_SETTINGS = dict(distance_round=True, init_velocity=True, fill_mode='interpolate',

@@ -13,7 +13,7 @@ finished change and reported, train seeds alone are used for tuning):
   their distance: :attr:`~.world.WorldConfig.car_following`).
 * ``bench_v2``: ``bench`` without car following (the world of the detector-v2 numbers).
 * ``bench_crossing``: the bench world plus fast road-crossing cyclists (val and test).
-* ``bench_v1``: ``bench`` with the world before issue 11 (clutter reflectivity one constant
+* ``bench_v1``: ``bench`` with the first world (clutter reflectivity one constant
   per kind: intensity alone told clutter from agents), to reproduce the v1 numbers.
 """
 import math
@@ -67,7 +67,7 @@ PRESETS: Dict[str, SynthConfig] = {
                                   splits={k: v for k, v in BENCH_SPLITS.items() if k != 'train'}),
     # the bench world before car following (cars of one lane drive through each other)
     'bench_v2': SynthConfig(splits=dict(BENCH_SPLITS)),
-    # the world before issue 11 (clutter reflectivity one constant per kind), same seeds
+    # the first world (clutter reflectivity one constant per kind), same seeds
     'bench_v1': SynthConfig(world=WorldConfig(clutter_reflectivity=None),
                             splits=dict(BENCH_SPLITS)),
 }

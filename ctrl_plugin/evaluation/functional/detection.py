@@ -19,8 +19,8 @@ The semantics follow the official Waymo implementation (see ``shared/REFERENCE.m
   **APH** uses the heading-weighted precision ``Σ accuracy / (TP + FP)`` with the *plain*
   recall ``TP / (TP + FN)``: the official op weights only the precision ("none of the
   existing matcher implementations takes heading accuracy into account"). With
-  ``aph_recall='heading'`` the recall is heading-weighted too (this project's rule before
-  issue 10, kept only to reproduce old numbers: 2–5 points lower).
+  ``aph_recall='heading'`` the recall is heading-weighted too (this project's earlier rule,
+  kept only to reproduce old numbers: 2–5 points lower).
 * AP from the (recall, precision) points (:func:`average_precision`): the max precision per
   distinct recall, plus ``(0, 1)``; from high recall to low the running max precision (the
   monotone envelope), with points inserted every 0.05 of recall inside gaps larger than

@@ -95,7 +95,7 @@ def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
 
     ``aph_recall`` and ``mot_rules`` default to the official semantics (see
     :func:`~.detection.evaluate_detection` and :func:`~.mot.evaluate_mot`); the other values
-    reproduce numbers printed before issue 10."""
+    reproduce numbers of the project's earlier, unofficial rules."""
     if with_mot is None:
         with_mot = len(pred) > 0 and bool((pred.track_ids >= 0).all())
     pairs = {label: class_pairs(gt, pred, label) for label in range(len(classes))}

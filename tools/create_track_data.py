@@ -54,12 +54,13 @@ def build_one(job) -> dict:
     ts = TrackSet.load(track_path)
     records, gt, meta, stats = build_sequence_track_data(seq, ts, **kw)
     entry = dict(name=seq.name, file=os.path.basename(out_path), tracks=stats.tracks,
-                 proposals=stats.proposals, points=stats.points,
-                 build_seconds=round(stats.build_seconds, 2),
-                 read_seconds=round(stats.read_seconds, 2))
+                 proposals=stats.proposals, points=stats.points)
+    # data only in the file and the manifest (two builds of the same input are
+    # byte-identical); the timings go to the log
     write_database(out_path, seq.name, records, gt,
                    dict(meta, build_options=kw, input_key=key, manifest_entry=entry))
-    return entry
+    return dict(entry, timing=dict(build_seconds=round(stats.build_seconds, 2),
+                                   read_seconds=round(stats.read_seconds, 2)))
 
 
 def recorded(path: str):
@@ -97,7 +98,7 @@ def main(argv=None) -> int:
         if rec is not None and rec[0] != kw:
             stale.append(f'{name}.npz: {rec[0]}')
         elif rec is not None and rec[1] == key and rec[2]:
-            entries[name] = rec[2]
+            entries[name] = {k: v for k, v in rec[2].items() if not k.endswith('_seconds')}
             continue
         seq_dir = os.path.join(args.seq_root, name)
         if not os.path.isdir(seq_dir):
@@ -111,10 +112,12 @@ def main(argv=None) -> int:
 
     def write_manifest(res=None) -> None:
         if res is not None:
+            res = dict(res)
+            timing = res.pop('timing')
             entries[res['name']] = res
             print(f"{res['name']}: {res['tracks']} tracks, {res['proposals']} proposals, "
-                  f"{res['points']} points; build {res['build_seconds']} s, "
-                  f"read {res['read_seconds']} s")
+                  f"{res['points']} points; build {timing['build_seconds']} s, "
+                  f"read {timing['read_seconds']} s")
         manifest = dict(split=args.split, sequences=[entries[n] for n in sorted(entries)],
                         meta=dict(kw, seq_root=os.path.abspath(args.seq_root)))
         with atomic_write(manifest_path, 'w') as fh:

@@ -14,7 +14,7 @@ from typing import Dict, List, Optional, Union
 
 import numpy as np
 
-from ..utils.io import atomic_write, read_npz
+from ..utils.io import atomic_write, read_npz, write_npz
 from ._checks import as_array, as_labels, check_boxes, check_finite, check_length
 
 
@@ -92,13 +92,13 @@ class SequenceDetections:
             return np.concatenate(parts) if parts else np.zeros(shape)
 
         with atomic_write(path, 'wb') as fh:
-            np.savez(fh, sequence_name=np.array(self.sequence_name),
-                     num_frames=np.array(len(self.frames)),
-                     frame_idx=np.repeat(np.arange(len(self.frames)), counts).astype(np.int64),
-                     bbox_3d=cat('bboxes_3d', (0, 7)), score=cat('scores', (0,)),
-                     label=cat('labels', (0,)).astype(np.int64),
-                     timestamps=np.zeros(0) if self.timestamps is None else self.timestamps,
-                     metainfo=np.array(json.dumps(self.metainfo, default=str)))
+            write_npz(fh, sequence_name=np.array(self.sequence_name),
+                      num_frames=np.array(len(self.frames)),
+                      frame_idx=np.repeat(np.arange(len(self.frames)), counts).astype(np.int64),
+                      bbox_3d=cat('bboxes_3d', (0, 7)), score=cat('scores', (0,)),
+                      label=cat('labels', (0,)).astype(np.int64),
+                      timestamps=np.zeros(0) if self.timestamps is None else self.timestamps,
+                      metainfo=np.array(json.dumps(self.metainfo, default=str)))
 
     @classmethod
     def load(cls, path: Union[str, os.PathLike]) -> 'SequenceDetections':

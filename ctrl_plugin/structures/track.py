@@ -16,7 +16,7 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Union
 
 import numpy as np
 
-from ..utils.io import atomic_write, read_npz
+from ..utils.io import atomic_write, read_npz, write_npz
 from ._checks import (
     as_array,
     as_labels,
@@ -205,7 +205,7 @@ class TrackSet:
             source=cat('source').astype(np.int8),
             metainfo=np.array(json.dumps(self.metainfo, default=str)))
         with atomic_write(path, 'wb') as fh:
-            np.savez(fh, **arrays)
+            write_npz(fh, **arrays)
 
     @classmethod
     def load(cls, path: Union[str, os.PathLike]) -> 'TrackSet':

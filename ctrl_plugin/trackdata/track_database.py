@@ -25,7 +25,7 @@ import numpy as np
 
 from ..geometry import transform_boxes
 from ..geometry.transforms import invert_pose
-from ..utils.io import atomic_write, read_npz
+from ..utils.io import atomic_write, read_npz, write_npz
 
 TIME_ENCODING_SCALE = 0.01
 
@@ -137,4 +137,4 @@ def write_database(path: str, sequence_name: str, tracks: List[dict], gt: Option
                       gt_track=np.asarray(gt['track'], dtype=str),
                       gt_num_points=gt['num_points'].astype(np.int64))
     with atomic_write(path, 'wb') as fh:
-        np.savez(fh, **arrays)
+        write_npz(fh, **arrays)

@@ -72,6 +72,23 @@ def atomic_directory(path: PathLike) -> Iterator[str]:
         shutil.rmtree(old, ignore_errors=True)
 
 
+# the date of every member of the archives write_npz writes (the zip format's earliest):
+# np.savez stamps the current time, so two writes of the same arrays differ in bytes
+_NPZ_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def write_npz(fh, **arrays) -> None:
+    """``np.savez(fh, **arrays)`` with fixed member dates: the same arrays give the same
+    bytes (content keys of a rebuilt file do not change). Uncompressed, like ``np.savez``;
+    ``np.load`` reads it. ``fh``: a binary file object (e.g. of :func:`atomic_write`)."""
+    with zipfile.ZipFile(fh, 'w', compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for name, value in arrays.items():
+            info = zipfile.ZipInfo(f'{name}.npy', date_time=_NPZ_DATE)
+            info.external_attr = 0o644 << 16
+            with zf.open(info, 'w', force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+
+
 @contextlib.contextmanager
 def _open_npz(path: str, what: str):
     """``np.load`` of ``path`` with the errors of :func:`read_npz`: FileNotFoundError naming

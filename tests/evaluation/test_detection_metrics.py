@@ -54,17 +54,32 @@ def test_near_heading_flip_gives_ap_one_aph_near_zero():
     assert res.aph[('Car', 2)] == pytest.approx(1e-3 / math.pi, abs=1e-6)
 
 
-def test_exact_heading_flip_is_neither_tp_nor_fp():
-    # official: heading accuracy <= min_heading_accuracy (0) → the match is skipped; the GT
-    # is matched, so not an FN either
+def test_exact_heading_flip_is_a_tp_with_heading_weight_zero():
+    # the official op, run on boxes turned by exactly π, counts them as TPs with heading
+    # accuracy 0: AP 1, APH 0 (the recall-0 point takes the next point's precision, 0)
     b = np.array([[0, 0, 0, 4.5, 1.9, 1.6, 0.0], [10, 0, 0, 4.5, 1.9, 1.6, 0.0]])
     flipped = b.copy()
     flipped[:, 6] = math.pi
     res = evaluate_detection(make_set([0, 0], b, [0, 0]),
                              make_set([0, 0], flipped, [0, 0], scores=[0.5, 0.5]))
     c = res.curves[('Car', 2)]
-    assert (c.tp[0], c.fp[0], c.fn[0], c.matched[0]) == (0, 0, 0, 2)
-    assert res.ap[('Car', 2)] == 0.0 and res.aph[('Car', 2)] == 0.0
+    assert (c.tp[0], c.fp[0], c.fn[0], c.matched[0], c.tp_heading[0]) == (2, 0, 0, 2, 0.0)
+    assert res.ap[('Car', 2)] == pytest.approx(1.0) and res.aph[('Car', 2)] == 0.0
+
+
+def test_exact_flip_aph_golden_mixed_scores():
+    # four exact boxes; the 2nd and 4th by score turned by exactly π (TP, weight 0).
+    # (recall, heading precision): (1, 2/4), (.75, 2/3), (.5, 1/2), (.25, 1), (0, 1).
+    # Envelope: .5 on [.8, 1], 2/3 on [.3, .75], 1 on [0, .25], linear inside the 0.05 steps
+    # → APH = .25 + (1 + 2/3)/2·.05 + 2/3·.45 + (2/3 + 1/2)/2·.05 + .5·.2 = 173/240.
+    # (Flips skipped as neither TP nor FP would give 1.0.)
+    b = np.array([[x * 10.0, 0, 0, 4.5, 1.9, 1.6, 0.2] for x in range(4)])
+    pred = b.copy()
+    pred[[1, 3], 6] += math.pi
+    res = evaluate_detection(make_set([0] * 4, b, [0] * 4),
+                             make_set([0] * 4, pred, [0] * 4, scores=[0.9, 0.8, 0.7, 0.6]))
+    assert res.ap[('Car', 2)] == pytest.approx(1.0)
+    assert res.aph[('Car', 2)] == pytest.approx(173 / 240, abs=1e-9)
 
 
 def test_aph_golden_square_boxes_quarter_turn():

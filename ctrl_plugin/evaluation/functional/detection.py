@@ -12,8 +12,11 @@ The semantics follow the official Waymo implementation (see ``shared/REFERENCE.m
   in the matching, a prediction matched to a LEVEL_2 GT still counts as a TP (not an FP), and
   only LEVEL_1 GT can be missed (``FN`` = unmatched LEVEL_1 GT).
 * Heading accuracy of a match: ``1 − |Δheading| / π`` with Δheading wrapped to ``[0, π]``
-  (:func:`heading_weight`). As in the official op (``min_heading_accuracy = 0``), a match whose
-  accuracy is ``≤ 0`` (an exact π flip) counts as neither TP nor FP, and its GT is not missed.
+  (:func:`heading_weight`). A match whose accuracy is 0 (a heading turned by exactly π) is a
+  **TP with heading weight 0**: it counts in AP like any match and adds 0 to APH's numerator.
+  This follows the official op's observed behaviour (run on boxes turned by exactly π it
+  counts them as TPs; its ``min_heading_accuracy`` check does not drop them), not the
+  reading of its source that such a match is skipped.
 * ``precision = TP / (TP + FP)`` (0 where a cutoff keeps no prediction),
   ``recall = TP / (TP + FN)`` (0 without GT); a point with recall 0 gets precision 1.
   **APH** uses the heading-weighted precision ``Σ accuracy / (TP + FP)`` with the *plain*
@@ -30,7 +33,7 @@ The semantics follow the official Waymo implementation (see ``shared/REFERENCE.m
 
 Documented limits (not targets): the official op computes IoU and heading accuracy in
 float32 and quantises IoU, so boxes within ~1e-6 of an IoU threshold, exact ties between
-duplicate predictions, and whether a π flip lands exactly on accuracy 0, may go either way.
+duplicate predictions may go either way.
 
 Classes are indices into ``('Car', 'Pedestrian', 'Cyclist')``; Waymo calls class 0 VEHICLE.
 """
@@ -112,11 +115,12 @@ class ClassCurve:
     """Counts per cutoff for one class, level and IoU setting (``(C,)`` arrays).
 
     Attributes:
-        tp: true positives (matches with heading accuracy > 0).
+        tp: true positives: every match, those with heading accuracy 0 (an exact π flip)
+            included, as the official op counts them.
         tp_heading: sum of the heading accuracies of the true positives.
         fp: unmatched predictions.
         fn: unmatched GT (at LEVEL_1: unmatched LEVEL_1 GT).
-        matched: all matches, the TPs plus those with heading accuracy 0.
+        matched: all matches (equal to ``tp``; kept for the callers that read it).
     """
 
     tp: np.ndarray
@@ -283,7 +287,7 @@ def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet
     n_pred = np.cumsum(np.bincount(n_in, minlength=n_cut + 1)[::-1])[::-1][1:]
     level2 = gt.difficulty[index['gt']] >= 2
     n_gt = {1: int((~level2).sum()), 2: int(level2.size)}
-    diff = np.zeros((4, n_cut + 1))   # matched, TP (accuracy > 0), Σ accuracy, matched L1 GT
+    diff = np.zeros((3, n_cut + 1))   # matched (= TP), Σ heading accuracy, matched L1 GT
     for fp in frames:
         iou = fp.iou3d if iou_type == '3d' else fp.ioubev
         m = match_all_cutoffs(iou, pred.scores[fp.pred], cutoffs, threshold)
@@ -291,15 +295,14 @@ def accumulate(frames: List[FramePairs], index: dict, gt: EvalSet, pred: EvalSet
             continue
         w = fp.weight_at(m.pred, m.gt)
         l1 = gt.difficulty[fp.gt[m.gt]] < 2
-        vals = np.stack([np.ones(m.pred.size), (w > 0).astype(float), np.where(w > 0, w, 0.0),
-                         l1.astype(float)])
-        for row in range(4):
+        vals = np.stack([np.ones(m.pred.size), np.maximum(w, 0.0), l1.astype(float)])
+        for row in range(3):
             np.add.at(diff[row], m.cut_lo, vals[row])
             np.add.at(diff[row], m.cut_hi, -vals[row])
-    matched, tp, tph, matched_l1gt = np.cumsum(diff, axis=1)[:, :n_cut]
+    matched, tph, matched_l1gt = np.cumsum(diff, axis=1)[:, :n_cut]
     fp_count = n_pred - matched
-    return {2: ClassCurve(tp, tph, fp_count, n_gt[2] - matched, matched),
-            1: ClassCurve(tp, tph, fp_count, n_gt[1] - matched_l1gt, matched)}
+    return {2: ClassCurve(matched, tph, fp_count, n_gt[2] - matched, matched),
+            1: ClassCurve(matched, tph, fp_count, n_gt[1] - matched_l1gt, matched)}
 
 
 def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',

@@ -12,7 +12,7 @@ import os
 import numpy as np
 
 from ...geometry import center_to_bottom, lidar_to_waymo
-from ...utils.io import atomic_write
+from ...utils.io import atomic_write, write_npz
 from .eval_set import EvalSet
 
 WAYMO_CLASS_IDS = np.array([1, 2, 4])  # Car, Pedestrian, Cyclist → Waymo type
@@ -22,13 +22,13 @@ def export_npz(eval_set: EvalSet, path: str) -> str:
     """Write ``eval_set`` to ``path`` (atomically) and return the path."""
     keys = sorted(eval_set.frame_keys)
     with atomic_write(path, 'wb') as fh:
-        np.savez(fh, frame_id=eval_set.frame_id, sequence_id=eval_set.sequence_id,
-                 box=lidar_to_waymo(eval_set.boxes), cls=WAYMO_CLASS_IDS[eval_set.labels],
-                 score=eval_set.scores, track_id=eval_set.track_ids,
-                 num_points=eval_set.num_points, difficulty=eval_set.difficulty,
-                 frame_key_id=np.array(keys, np.int64),
-                 frame_key_sequence=np.array([eval_set.frame_keys[k][0] for k in keys], str),
-                 frame_key_index=np.array([eval_set.frame_keys[k][1] for k in keys], np.int64))
+        write_npz(fh, frame_id=eval_set.frame_id, sequence_id=eval_set.sequence_id,
+                  box=lidar_to_waymo(eval_set.boxes), cls=WAYMO_CLASS_IDS[eval_set.labels],
+                  score=eval_set.scores, track_id=eval_set.track_ids,
+                  num_points=eval_set.num_points, difficulty=eval_set.difficulty,
+                  frame_key_id=np.array(keys, np.int64),
+                  frame_key_sequence=np.array([eval_set.frame_keys[k][0] for k in keys], str),
+                  frame_key_index=np.array([eval_set.frame_keys[k][1] for k in keys], np.int64))
     return os.fspath(path)
 
 

@@ -39,7 +39,8 @@ class SimpleSparseUNet(SparseUNet):
         base_channels, encoder_channels, encoder_paddings, decoder_channels,
         decoder_paddings: as mmdet3d's ``SparseUNet`` (defaults: FSD's, shared/FSD.md §2.3:
             channels 64 / 64 / 64 / 128 / 256, stride 16, 18,034,048 parameters at 64 in).
-        norm_cfg: mmdet3d norm config (FSD: BN1d, eps 1e-3, momentum 0.01).
+        norm_cfg: mmdet3d norm config (FSD: BN1d, eps 1e-3, momentum 0.01; default our
+            ``AnyBN1d``, the same layer that also trains on a one-voxel batch).
     """
 
     def __init__(self, *, in_channels: int = 64, voxel_size: Sequence[float] = (0.25, 0.25, 0.2),
@@ -55,7 +56,7 @@ class SimpleSparseUNet(SparseUNet):
         shape = list(sparse_shape) if sparse_shape is not None else grid_shape(
             voxel_size, point_cloud_range)
         super().__init__(in_channels=in_channels, sparse_shape=shape,
-                         norm_cfg=norm_cfg or dict(type='BN1d', eps=1e-3, momentum=0.01),
+                         norm_cfg=norm_cfg or dict(type='AnyBN1d', eps=1e-3, momentum=0.01),
                          base_channels=base_channels,
                          output_channels=decoder_channels[-1][-1],
                          encoder_channels=tuple(tuple(c) for c in encoder_channels),

@@ -10,6 +10,7 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
+from ..any_batch_norm import AnyBatchNorm1d
 from .voxelize import voxelize
 
 
@@ -26,7 +27,7 @@ class VoxelFeatures(NamedTuple):
 def _block(c_in: int, c_out: int, key: str) -> spconv.SparseSequential:
     return spconv.SparseSequential(spconv.SubMConv3d(c_in, c_out, 3, padding=1, bias=False,
                                                      indice_key=key),
-                                   nn.BatchNorm1d(c_out, eps=1e-3, momentum=0.01), nn.ReLU())
+                                   AnyBatchNorm1d(c_out, eps=1e-3, momentum=0.01), nn.ReLU())
 
 
 @MODELS.register_module()
@@ -92,7 +93,7 @@ class TrackSparseUNet(BaseModule):
                 self.down.append(spconv.SparseSequential(
                     spconv.SparseConv3d(c, chans[0], 3, stride=2, padding=1, bias=False,
                                         indice_key=f'down{i}'),
-                    nn.BatchNorm1d(chans[0], eps=1e-3, momentum=0.01), nn.ReLU()))
+                    AnyBatchNorm1d(chans[0], eps=1e-3, momentum=0.01), nn.ReLU()))
                 c = chans[0]
             layers = []
             for c_next in chans:
@@ -110,7 +111,7 @@ class TrackSparseUNet(BaseModule):
                 self.up.append(spconv.SparseSequential(
                     spconv.SparseInverseConv3d(c, c, 3, bias=False,
                                                indice_key=f'down{level + 1}'),
-                    nn.BatchNorm1d(c, eps=1e-3, momentum=0.01), nn.ReLU()))
+                    AnyBatchNorm1d(c, eps=1e-3, momentum=0.01), nn.ReLU()))
             self.lateral.append(_block(enc_out[level], c_lat, f'subm{level}'))
             self.merge.append(spconv.SparseSequential(_block(c + c_lat, c_merge, f'subm{level}'),
                                                       _block(c_merge, c_out, f'subm{level}')))

@@ -17,6 +17,7 @@ from mmengine.model import BaseModule
 from torch import nn
 
 from ...geometry import points_in_boxes_index
+from ..any_batch_norm import AnyBatchNorm1d
 
 
 class SegOutput(NamedTuple):
@@ -63,7 +64,7 @@ class VoteSegHead(BaseModule):
         super().__init__(init_cfg=init_cfg)
         layers, c = [], in_channels
         for h in hidden_channels:
-            layers += [nn.Linear(c, h, bias=False), nn.BatchNorm1d(h, eps=1e-3, momentum=0.01),
+            layers += [nn.Linear(c, h, bias=False), AnyBatchNorm1d(h, eps=1e-3, momentum=0.01),
                        nn.ReLU(inplace=True)]
             c = h
         self.mlp = nn.Sequential(*layers)

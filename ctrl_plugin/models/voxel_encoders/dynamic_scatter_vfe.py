@@ -16,6 +16,7 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
+from ..any_batch_norm import AnyBatchNorm1d
 from ..backbones.voxelize import voxel_centres, voxelize
 from ..segment_ops import segment_max
 
@@ -58,7 +59,7 @@ class DynamicScatterVFE(BaseModule):
         for k, out in enumerate(feat_channels):
             inp = c if k == 0 else 2 * feat_channels[k - 1]
             layers.append(nn.Sequential(nn.Linear(inp, out, bias=False),
-                                        nn.BatchNorm1d(out, eps=1e-3, momentum=0.01),
+                                        AnyBatchNorm1d(out, eps=1e-3, momentum=0.01),
                                         nn.ReLU(inplace=True)))
         self.layers = nn.ModuleList(layers)
 

@@ -49,7 +49,9 @@ def main(argv=None) -> int:
     from mmengine.config import Config
 
     from ctrl_plugin.apis import AutoLabeler
+    from ctrl_plugin.utils.config_keys import warn_unknown_keys
     cfg = Config.fromfile(args.config)
+    warn_unknown_keys(args.config, args.cfg_options or ())
     if args.cfg_options:
         cfg.merge_from_dict(args.cfg_options)
     try:
@@ -67,4 +69,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    from ctrl_plugin.utils.cli import run_cli
+    sys.exit(run_cli(main))

@@ -57,4 +57,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    from ctrl_plugin.utils.cli import run_cli
+    sys.exit(run_cli(main))

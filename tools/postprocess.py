@@ -55,7 +55,10 @@ def load_steps(args) -> list:
     configured = None
     if args.config:
         from mmengine.config import Config
+
+        from ctrl_plugin.utils.config_keys import warn_unknown_keys
         cfg = Config.fromfile(args.config)
+        warn_unknown_keys(args.config)
         configured = [dict(s) for s in cfg.get('postprocess') or []]
         if not configured:
             raise SystemExit(f'--config {args.config}: no `postprocess` list of steps')
@@ -187,4 +190,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    from ctrl_plugin.utils.cli import run_cli
+    sys.exit(run_cli(main))

@@ -48,5 +48,5 @@ def main(argv=None) -> dict:
 
 
 if __name__ == '__main__':
-    metrics = main()
-    sys.exit(0 if metrics is not None else 1)
+    from ctrl_plugin.utils.cli import run_cli
+    sys.exit(run_cli(main, exit_code=lambda metrics: 0 if metrics is not None else 1))

@@ -11,8 +11,12 @@ from mmengine.config import Config, DictAction
 def load_config(path: str, *, work_dir: Optional[str] = None,
                 cfg_options: Optional[dict] = None, launcher: str = 'none') -> Config:
     """``Config.fromfile(path)`` with the launcher set, ``cfg_options`` merged and the work
-    dir resolved (``work_dir``, else the config's, else ``./work_dirs/<config name>``)."""
+    dir resolved (``work_dir``, else the config's, else ``./work_dirs/<config name>``).
+    Top-level keys nothing reads (a misspelt ``randomnes``) are warned about
+    (:func:`~ctrl_plugin.utils.config_keys.warn_unknown_keys`)."""
+    from ..utils.config_keys import warn_unknown_keys
     cfg = Config.fromfile(path)
+    warn_unknown_keys(path, cfg_options or ())
     cfg.launcher = launcher
     if cfg_options is not None:
         before = _max_epochs(cfg)

@@ -37,6 +37,8 @@ def main(argv=None) -> dict:
     if args.tta:
         enable_tta(cfg)
     cfg.load_from = None          # loaded below, strictly
+    from ctrl_plugin.utils.checkpoint import check_checkpoint_file
+    check_checkpoint_file(args.checkpoint)  # missing / truncated: said so, not "does not fit"
     runner = Runner.from_cfg(cfg)
     try:
         runner.load_checkpoint(args.checkpoint, strict=not args.allow_partial_load)

@@ -24,6 +24,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--auto-scale-lr', action='store_true', help='scale lr by batch size')
     parser.add_argument('--resume', nargs='?', type=str, const='auto',
                         help='resume from the given checkpoint, or the latest in work-dir')
+    parser.add_argument('--allow-partial-load', action='store_true',
+                        help='start from (load_from / --resume) a checkpoint whose keys or '
+                        'shapes do not all match the model (default: refuse, naming them)')
     return parse_runner_args(parser, argv)
 
 
@@ -46,10 +49,38 @@ def build_cfg(args) -> Config:
     return cfg
 
 
+def check_start(runner: Runner, cfg: Config, allow_partial: bool) -> None:
+    """Refuse, before training, a checkpoint the run would start from (``load_from``, an
+    explicit ``--resume`` path, or the latest one in the work dir for ``--resume``) that is
+    missing, truncated, or of another model (keys / shapes; ``allow_partial`` lets a
+    ``load_from`` of another model through, as mmengine's non-strict load would)."""
+    import torch
+    from mmengine.runner import find_latest_checkpoint
+
+    from ctrl_plugin.utils.checkpoint import check_checkpoint_file, state_mismatch
+    path, what = cfg.get('load_from'), 'load_from'
+    if cfg.get('resume'):
+        what = '--resume'
+        if path is None:
+            path = find_latest_checkpoint(runner.work_dir)
+            what = f'--resume (the latest checkpoint in {runner.work_dir})'
+    if path is None:
+        return
+    check_checkpoint_file(path, what)
+    state = torch.load(path, map_location='cpu', weights_only=False)
+    diff = state_mismatch(state, runner.model)
+    if diff and (cfg.get('resume') or not allow_partial):
+        hint = '' if cfg.get('resume') else ' (--allow-partial-load to start from it anyway)'
+        raise ValueError(f'{what} {path} does not fit the model of {cfg.filename}: '
+                         f'{diff.describe()}{hint}')
+
+
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
-    runner = Runner.from_cfg(build_cfg(args))
+    cfg = build_cfg(args)
+    runner = Runner.from_cfg(cfg)
+    check_start(runner, cfg, args.allow_partial_load)
     runner.train()
     return 0
 

@@ -326,7 +326,7 @@ def run_tool(name, *argv, env=None):
                           env=dict(os.environ, **(env or {})))
 
 
-def test_tools_print_error_and_exit_2_on_bad_input(tmp_path, tiny_sequence):
+def test_tools_print_error_and_exit_2_on_bad_input(tmp_path, tiny_sequence, capsys):
     root, seq = tiny_sequence
     pred = tmp_path / 'pred'
     pred.mkdir()
@@ -336,6 +336,15 @@ def test_tools_print_error_and_exit_2_on_bad_input(tmp_path, tiny_sequence):
     assert run.stderr.startswith(f'error: prediction file {pred / seq.name}.npz: unreadable')
     run = run_tool('evaluate', '--gt', str(root), '--pred', str(pred), '--debug')
     assert run.returncode == 1 and 'Traceback' in run.stderr and 'ValueError' in run.stderr
+    # a GT label outside the class list: refused by the reader, named, no bare KeyError
+    import mmengine
+    info = Path(seq.root) / 'sequence.pkl'
+    content = mmengine.load(str(info))
+    content['data_list'][1]['instances'][0]['bbox_label_3d'] = 5
+    mmengine.dump(content, str(info))
+    assert run_cli(load_tool('simulate_detections').main,
+                   [str(root), '--out', str(tmp_path / 'dets')]) == 2
+    assert 'data_list[1].instances[0].bbox_label_3d: 5' in capsys.readouterr().err
 
 
 def test_run_cli_keeps_the_traceback_of_unexpected_errors(capsys, monkeypatch):

@@ -18,7 +18,8 @@ Frames are grouped into sequences by ``context_name`` when present, else by
 """
 import os
 from collections import defaultdict
-from typing import Dict, List, Optional, Sequence as Seq, Union
+from typing import Dict, List, Optional, Union
+from typing import Sequence as Seq
 
 import mmengine
 import numpy as np

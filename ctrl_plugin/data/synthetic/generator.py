@@ -13,6 +13,8 @@ finished change and reported, train seeds alone are used for tuning):
   their distance: :attr:`~.world.WorldConfig.car_following`).
 * ``bench_v2``: ``bench`` without car following (the world of the detector-v2 numbers).
 * ``bench_crossing``: the bench world plus fast road-crossing cyclists (val and test).
+* ``bench_fast``: fast traffic (overtaking lane 20–40 m/s, oncoming 18–26 m/s; val and
+  test; :attr:`~.world.WorldConfig.fast_traffic`).
 * ``bench_v1``: ``bench`` with the first world (clutter reflectivity one constant
   per kind: intensity alone told clutter from agents), to reproduce the v1 numbers.
 """
@@ -65,6 +67,13 @@ PRESETS: Dict[str, SynthConfig] = {
     # the bench world plus 12 fast road-crossing cyclists per sequence, same seeds
     'bench_crossing': SynthConfig(world=WorldConfig(num_fast_crossers=12, car_following=True),
                                   splits={k: v for k, v in BENCH_SPLITS.items() if k != 'train'}),
+    # fast traffic: overtaking lane 20–40 m/s, oncoming 18–26 m/s, the ego at 8–14 m/s and
+    # never stopping; more moving cars (they pass through the sensor range quickly); no car
+    # turns off (a turn would cross the fast lane)
+    'bench_fast': SynthConfig(world=WorldConfig(car_following=True, fast_traffic=True,
+                                                ego_speed=(8.0, 14.0), stop_prob=0.0,
+                                                num_moving_cars=48, turning_fraction=0.0),
+                              splits={k: v for k, v in BENCH_SPLITS.items() if k != 'train'}),
     # the bench world before car following (cars of one lane drive through each other)
     'bench_v2': SynthConfig(splits=dict(BENCH_SPLITS)),
     # the first world (clutter reflectivity one constant per kind), same seeds
@@ -152,7 +161,8 @@ def generate_frames(seed: int, cfg: Optional[SynthConfig] = None) -> Iterator[Fr
 
 #: WorldConfig fields added after sequences were cached: at these values they are left out of
 #: :func:`config_hash`, so the cached worlds stay valid (the world is the same)
-_HASH_NEUTRAL_DEFAULTS = {'num_fast_crossers': 0, 'car_following': False}
+_HASH_NEUTRAL_DEFAULTS = {'num_fast_crossers': 0, 'car_following': False,
+                          'fast_traffic': False}
 
 
 def config_hash(cfg: SynthConfig) -> str:

@@ -57,8 +57,8 @@ def follow_leader(start: float, v_want: np.ndarray, dt: float, lead: Optional[Le
 
 def vehicle_boxes(agents: list, frame: int) -> Tuple[np.ndarray, np.ndarray]:
     """World BEV boxes ``(K, 7)`` (z 0) of the vehicles (label 0; agents with ``label``,
-    ``x``, ``y``, ``yaw`` ``(F,)``, ``size``, ``active`` ``(F,)``) active in ``frame`` and their agent
-    indices ``(K,)``."""
+    ``x``, ``y``, ``yaw`` ``(F,)``, ``size``, ``active`` ``(F,)``) active in ``frame`` and
+    their agent indices ``(K,)``."""
     idx = np.array([k for k, a in enumerate(agents) if a.label == 0 and a.active[frame]],
                    np.int64)
     boxes = np.array([[agents[k].x[frame], agents[k].y[frame], 0.0, *agents[k].size,

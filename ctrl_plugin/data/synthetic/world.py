@@ -19,23 +19,28 @@ constant turn rate; some exist only for a short interval. The ground is a plane 
 slope and low-frequency bumps (:meth:`World.ground_z`).
 """
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
 import numpy as np
 
 from . import shapes
 from .traffic import (
-    FOLLOW_MAX_ACCEL,
     FOLLOW_MIN_GAP,
     FOLLOW_TIME_GAP,
     Leader,
-    follow_leader,
     end_overlaps,
+    follow_leader,
 )
 
 #: a turning car leaves the scene at this distance of its centre from the road centre (m)
 TURN_EXIT_OFFSET = 7.0
+#: fast traffic: (min, max) lane speeds, m/s, of the overtaking and the oncoming lanes
+FAST_OVERTAKING = (20.0, 40.0)
+FAST_ONCOMING = (18.0, 26.0)
+#: fast traffic: centre distance of the cars of the ego's lane (ahead and behind it), m —
+#: more than the car-following gap at the ego's speed, so nobody brakes into the ego
+FAST_PLATOON_GAP = 25.0
 #: fraction of the GT box (l and w, h) that an agent's mesh fills
 MESH_FILL = (0.94, 0.97)
 # (mean, std) of l, w, h per class, metres (Waymo-like)
@@ -75,6 +80,14 @@ class WorldConfig:
             road centre, and a vehicle that would still overlap another (BEV) leaves the
             scene from that frame on (:func:`.traffic.end_overlaps`). Off: cars of one lane
             may drive through each other (the worlds of the v1 / v2 bench).
+        fast_traffic: the car lanes carry fast traffic (the tracker's real-speed case,
+            preset ``bench_fast``): the second lane of the ego's direction (d = −5.25) flows
+            at ``FAST_OVERTAKING`` m/s and overtakes the ego, the oncoming lanes at
+            ``FAST_ONCOMING`` m/s (closing on the ego at up to 40 m/s), the ego's own lane
+            at the ego's cruise speed (a platoon the ego is part of, ``FAST_PLATOON_GAP``
+            apart); no moving car stops.
+            Cars are spread along the road so that fast ones keep entering the sensor range
+            for the whole log (the road is lengthened accordingly). Off: urban lane speeds.
     """
 
     num_frames: int = 200
@@ -94,6 +107,7 @@ class WorldConfig:
     clutter_reflectivity: Optional[Tuple[float, float]] = (0.1, 0.9)
     num_fast_crossers: int = 0
     car_following: bool = False
+    fast_traffic: bool = False
 
 
 @dataclass
@@ -169,10 +183,14 @@ class World:
         c, rng = self.cfg, self.rng
         n = c.num_frames
         self.t = np.arange(n) * c.dt
-        speed = self._speed_profile(n, rng.uniform(*c.ego_speed), c.stop_prob)
+        self.ego_cruise = float(rng.uniform(*c.ego_speed))
+        speed = self._speed_profile(n, self.ego_cruise, c.stop_prob)
         self.ego_s = np.concatenate([[0.0], np.cumsum(speed[:-1] * c.dt)])
         span = (self.ego_s[0] - 110.0, self.ego_s[-1] + 110.0)
-        self.road = Road(rng, span[0] - 150.0, span[1] + 150.0, c.max_curvature)
+        # fast traffic starts up to (fastest speed · duration) away along the road
+        extra = (FAST_OVERTAKING[1] + FAST_ONCOMING[1]) * n * c.dt if c.fast_traffic else 0.0
+        self.road = Road(rng, span[0] - 150.0 - extra, span[1] + 150.0 + extra,
+                         c.max_curvature)
         ex, ey, eh = self.road.point(self.ego_s, -1.75)
         self.ego_xy, self.ego_yaw = np.stack([ex, ey], 1), eh
         self.span = span
@@ -268,14 +286,26 @@ class World:
         s_lo, s_hi = self.span
         lanes = [-1.75, -5.25, 1.75, 5.25]
         lane_speed = {d: rng.uniform(6.0, 14.0) for d in lanes}
+        spawn = {d: (s_lo, s_hi) for d in lanes}  # range of the cars' start positions
+        if c.fast_traffic:
+            lane_speed, spawn = self._fast_lanes(rng)
         lane_cars = {d: [] for d in lanes}  # car following: (agent, s, v, turning)
         for k in range(c.num_moving_cars):
             d = lanes[k % 4]
             reverse = d > 0
-            speed = lane_speed[d] + rng.uniform(-0.3, 0.3)
-            v = self._speed_profile(len(t), speed, 0.3)
-            s0 = s_lo + (k // 4 + rng.uniform(0, 0.6)) * (s_hi - s_lo) / max(
-                1, c.num_moving_cars // 4 + 1)
+            if c.fast_traffic:
+                speed = lane_speed[d] + (0.0 if d == -1.75 else rng.uniform(-0.3, 0.3))
+                v = np.full(len(t), speed)
+            else:
+                speed = lane_speed[d] + rng.uniform(-0.3, 0.3)
+                v = self._speed_profile(len(t), speed, 0.3)
+            lo, hi = spawn[d]
+            # fast traffic: little jitter, the slots are already a car-following gap apart
+            s0 = lo + (k // 4 + rng.uniform(0, 0.15 if c.fast_traffic else 0.6)) * (
+                hi - lo) / max(1, c.num_moving_cars // 4 + 1)
+            if c.fast_traffic and d == -1.75:  # the ego's platoon: every FAST_PLATOON_GAP m
+                slot = k // 4
+                s0 = self.ego_s[0] + (1 - 2 * (slot % 2)) * FAST_PLATOON_GAP * (slot // 2 + 1)
             travel = np.concatenate([[0.0], np.cumsum(v[:-1] * c.dt)])
             s = s0 - travel if reverse else s0 + travel
             agent = self._add(0, s, np.full(len(t), d), reverse)
@@ -288,7 +318,7 @@ class World:
             for d, cars in lane_cars.items():
                 self._follow_lane(d, cars)
         parked = {-9.6: [], 9.6: []}
-        for k in range(c.num_parked_cars):
+        for _ in range(c.num_parked_cars):
             d = rng.choice([-9.6, 9.6])
             s0 = rng.uniform(s_lo, s_hi)
             if c.car_following:  # 6.5 m apart at least (centres), a few tries
@@ -322,6 +352,28 @@ class World:
             reverse = side > 0
             s = s0 - v * t if reverse else s0 + v * t
             self._add(2, s, np.full(len(t), side * 7.6), reverse)
+
+    def _fast_lanes(self, rng: np.random.Generator) -> tuple:
+        """Fast traffic (see :class:`WorldConfig`): ``({d: lane speed}, {d: (s_lo, s_hi)})``
+        of the start positions, so that every lane's cars pass through the sensor range
+        (±75 m of the ego) during the whole log."""
+        duration = self.cfg.num_frames * self.cfg.dt
+        ego0, ego1, cruise = self.ego_s[0], self.ego_s[-1], self.ego_cruise
+        speed = {-1.75: cruise, -5.25: rng.uniform(*FAST_OVERTAKING),
+                 1.75: rng.uniform(*FAST_ONCOMING), 5.25: rng.uniform(*FAST_ONCOMING)}
+        spawn = {-1.75: (ego0, ego0),  # the ego's platoon (placed by its own rule)
+                 # overtaking: from behind, as far as it closes in over the log
+                 -5.25: (ego0 - (speed[-5.25] - cruise) * duration - 75.0, ego0 + 75.0),
+                 # oncoming (driving towards −s): from ahead, as far as it travels
+                 1.75: (ego0 - 75.0, ego1 + speed[1.75] * duration + 75.0),
+                 5.25: (ego0 - 75.0, ego1 + speed[5.25] * duration + 75.0)}
+        # every slot at least the car-following distance at the lane's speed (+ a car length)
+        slots = self.cfg.num_moving_cars // 4 + 1
+        for d, (lo, hi) in spawn.items():
+            if d != -1.75:
+                need = FOLLOW_MIN_GAP + FOLLOW_TIME_GAP * speed[d] + 6.0
+                spawn[d] = (lo, max(hi, lo + slots * need))
+        return speed, spawn
 
     def _make_fast_crossers(self, rng: np.random.Generator) -> None:
         """Cyclists crossing the road at right angles, fast (see :class:`WorldConfig`), each

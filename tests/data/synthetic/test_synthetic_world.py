@@ -1,11 +1,16 @@
-import math
 
 import numpy as np
 import pytest
 
 from ctrl_plugin.data import read_sequence
-from ctrl_plugin.data.synthetic import PRESETS, World, WorldConfig, generate_frames, generate_split
-from ctrl_plugin.data.synthetic import shapes
+from ctrl_plugin.data.synthetic import (
+    PRESETS,
+    World,
+    WorldConfig,
+    generate_frames,
+    generate_split,
+    shapes,
+)
 from ctrl_plugin.geometry import count_points_in_boxes
 
 
@@ -107,6 +112,7 @@ def test_cache_is_invalidated_by_another_configuration(tmp_path, capsys):
 
 def test_clutter_reflectivity_is_drawn_per_object_without_changing_the_scene():
     from dataclasses import replace
+
     from ctrl_plugin.data.synthetic import World
     cfg = PRESETS['tiny'].world
     new, old = World(5, cfg), World(5, replace(cfg, clutter_reflectivity=None))
@@ -118,6 +124,7 @@ def test_clutter_reflectivity_is_drawn_per_object_without_changing_the_scene():
 
 def test_fast_crossers_are_added_to_the_same_world():
     from dataclasses import replace
+
     from ctrl_plugin.data.synthetic import config_hash
     cfg = PRESETS['tiny'].world
     plain, crossing = World(5, cfg), World(5, replace(cfg, num_fast_crossers=4))

@@ -68,3 +68,40 @@ def test_car_following_is_off_by_default_and_deterministic():
     for x, y in zip(a.agents, b.agents):
         np.testing.assert_array_equal(x.x, y.x)
         np.testing.assert_array_equal(x.active, y.active)
+
+
+def test_fast_traffic_speeds_and_the_ego_is_never_hit():
+    """bench_fast (val seed, 100 frames): the overtaking lane passes the ego at 20–40 m/s,
+    the oncoming lanes close in at up to 40 m/s, no vehicle comes within one lane of the ego
+    (its own lane is a platoon at its speed) and no two vehicles overlap."""
+    from dataclasses import replace
+
+    from ctrl_plugin.data.synthetic import config_hash
+    from ctrl_plugin.data.synthetic.world import FAST_ONCOMING, FAST_OVERTAKING
+    cfg = replace(PRESETS['bench_fast'].world, num_frames=100)
+    world = World(1001, cfg)
+    dt, ego = cfg.dt, world.ego_xy
+    speeds = {}
+    nearest = np.inf
+    for a in world.agents:
+        if a.label != 0 or not a.active.any():
+            continue
+        _, d = world.road.frame_of(a.x[:1], a.y[:1])
+        lane = float(np.round(d[0], 2))
+        v = np.hypot(np.diff(a.x), np.diff(a.y)) / dt
+        speeds.setdefault(lane, []).append(np.median(v))
+        nearest = min(nearest, np.hypot(a.x - ego[:, 0], a.y - ego[:, 1])[a.active].min())
+    overtaking = np.array(speeds[-5.25])
+    oncoming = np.array(speeds[1.75] + speeds[5.25])
+    assert np.all((overtaking > FAST_OVERTAKING[0] - 0.5) & (overtaking < FAST_OVERTAKING[1]))
+    assert np.all((oncoming > FAST_ONCOMING[0] - 0.5) & (oncoming < FAST_ONCOMING[1] + 0.5))
+    # (world-frame speed of a lane off the road centre differs a little on curves)
+    np.testing.assert_allclose(speeds[-1.75], world.ego_cruise, atol=0.3)
+    assert world.ego_cruise + oncoming.max() <= 40.0 + 0.5  # closing speed of the oncoming
+    assert nearest > 3.0
+    hit, total = overlap_share(world, 0.1)
+    assert total > 1000 and hit == 0
+    # the caches of the other presets stay valid: fast_traffic off is left out of the hash
+    assert config_hash(PRESETS['bench']) == config_hash(replace(
+        PRESETS['bench'], world=replace(PRESETS['bench'].world, fast_traffic=False)))
+    assert config_hash(PRESETS['bench_fast']) != config_hash(PRESETS['bench'])

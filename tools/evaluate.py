@@ -42,7 +42,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                         'that are not in --gt')
     parser.add_argument('--aph-recall', default='plain', choices=('plain', 'heading'),
                         help='APH recall: plain TP/(TP+FN) as the official op (default) or '
-                        'heading-weighted (this project before issue 10)')
+                        'heading-weighted (this project\'s earlier rule)')
     parser.add_argument('--mot-rules', default='waymo', choices=('waymo', 'motmetrics'),
                         help="MOT mismatch rule and reporting: the official op's (default) "
                         "or py-motmetrics'")

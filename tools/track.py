@@ -33,7 +33,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--no-backtrace', action='store_true', help='no backward pass')
     parser.add_argument('--settings', choices=['default', 'paper'], default='default',
                         help="'paper': the paper's tracker (PAPER_SETTINGS); default: the "
-                        'issue-15 settings (OFFLINE_SETTINGS)')
+                        'project\'s settings (OFFLINE_SETTINGS)')
     parser.add_argument('--launcher', choices=['none', 'pytorch', 'slurm'], default='none')
     return parser.parse_args(argv)
 

@@ -7,7 +7,7 @@ class_names = ['Car', 'Pedestrian', 'Cyclist']
 # 'directory' (path: a directory of <sequence>.npz detection files) or 'results'
 # (path: an mmdet3d DumpResults pickle of any detector's test run)
 detector = dict(type='simulated', preset='waymo_offline_v3', seed=0)
-# the bidirectional immortal tracker (TASK_UTILS; defaults: the issue-15 settings)
+# the bidirectional immortal tracker (TASK_UTILS; defaults: OFFLINE_SETTINGS, ours)
 tracker = dict(type='BidirectionalImmortalTracker')
 # the refiner's proposals: rescoring model (tools/rescore_tracks.py fit) and temporal
 # smoothing window (boxes); both None: the tracks themselves

@@ -2,7 +2,7 @@
 
 Shape shorthand: T tracks, D detections; boxes are world-frame LiDAR ``(·, 7)``.
 """
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -123,6 +123,79 @@ def associate_by_distance(track_xy: np.ndarray, det_xy: np.ndarray, track_labels
     ok = (dist <= gates[:, None]) & (track_labels[:, None] == det_labels[None, :])
     ti, dj = np.nonzero(ok)
     return associate_sparse(len(track_xy), len(det_xy), ti, dj, 1.0 / (1.0 + dist[ti, dj]), 0.0)
+
+
+def associate_by_displacement(track_xy: np.ndarray, track_yaw: np.ndarray,
+                              det_xy: np.ndarray, track_labels: np.ndarray,
+                              det_labels: np.ndarray, along_gates: np.ndarray,
+                              across_gates: np.ndarray) -> Association:
+    """Hungarian matching on BEV centre distance with a gate per track that is long along
+    its box heading and narrow across it: a same-label pair is admissible when the
+    displacement from ``track_xy (T, 2)`` (heading ``track_yaw (T,)``, radians; its sign does
+    not matter) to ``det_xy (D, 2)`` has ``|along| <= along_gates[track]`` and ``|across| <=
+    across_gates[track]`` (metres, ``(T,)``); closer pairs preferred (affinity ``1 / (1 +
+    d)``). A vehicle moves along its heading, so a fast one (or, in the sensor frame, one
+    passing the moving ego) is found far ahead or behind but never far to the side."""
+    dx = det_xy[None, :, 0] - track_xy[:, None, 0]
+    dy = det_xy[None, :, 1] - track_xy[:, None, 1]
+    c, s = np.cos(track_yaw)[:, None], np.sin(track_yaw)[:, None]
+    along, across = dx * c + dy * s, -dx * s + dy * c
+    ok = ((np.abs(along) <= along_gates[:, None]) & (np.abs(across) <= across_gates[:, None])
+          & (track_labels[:, None] == det_labels[None, :]))
+    ti, dj = np.nonzero(ok)
+    dist = np.hypot(dx[ti, dj], dy[ti, dj])
+    return associate_sparse(len(track_xy), len(det_xy), ti, dj, 1.0 / (1.0 + dist), 0.0)
+
+
+class DistanceGates(NamedTuple):
+    """Gates of the distance round, per class index (``(C,)`` arrays, metres and m/s).
+
+    Attributes:
+        base: the gate of a track seen in the previous frame with a velocity.
+        max_speeds: a track seen once (no velocity) grows its gate by this per second lost.
+        gate_growth: a track with a velocity grows its gate by this per second lost.
+        along_speeds: the fast pass (None: off): a track seen once, in the previous frame,
+            left over by the first pass may match a leftover detection up to ``base +
+            along_speed · Δt`` along its heading and ``base + max_speed · Δt`` across it
+            (classes whose value is not above ``max_speeds`` have no fast pass).
+    """
+
+    base: np.ndarray
+    max_speeds: np.ndarray
+    gate_growth: float
+    along_speeds: Optional[np.ndarray] = None
+
+
+def distance_round(track_xy: np.ndarray, track_yaw: np.ndarray, det_xy: np.ndarray,
+                   track_labels: np.ndarray, det_labels: np.ndarray, num_obs: np.ndarray,
+                   lost_s: np.ndarray, fresh: np.ndarray, gates: DistanceGates
+                   ) -> Tuple[np.ndarray, np.ndarray]:
+    """The tracker's distance round over candidate tracks (predicted ``track_xy (T, 2)``,
+    heading ``track_yaw (T,)``, ``num_obs (T,)`` observations, ``lost_s (T,)`` seconds since
+    the last one, ``fresh (T,)`` seen in the previous frame) and leftover detections
+    ``det_xy (D, 2)``: :func:`associate_by_distance` within each track's circular gate, then
+    the fast pass (:class:`DistanceGates`) with :func:`associate_by_displacement`. Returns
+    the matched ``(track positions, detection positions)``, int64."""
+    young = num_obs < 2
+    circle = gates.base[track_labels] + np.where(
+        young, gates.max_speeds[track_labels], gates.gate_growth) * lost_s
+    first = associate_by_distance(track_xy, det_xy, track_labels, det_labels, circle)
+    ti, dj = first.track_idx, first.det_idx
+    if gates.along_speeds is None:
+        return ti, dj
+    t_left, d_left = first.unmatched_tracks, first.unmatched_dets
+    lab = track_labels[t_left]
+    t_left = t_left[young[t_left] & fresh[t_left]
+                    & (gates.along_speeds[lab] > gates.max_speeds[lab])]
+    if not len(t_left) or not len(d_left):
+        return ti, dj
+    lab, lost = track_labels[t_left], lost_s[t_left]
+    fast = associate_by_displacement(
+        track_xy[t_left], track_yaw[t_left], det_xy[d_left], lab, det_labels[d_left],
+        gates.base[lab] + gates.along_speeds[lab] * lost,
+        gates.base[lab] + gates.max_speeds[lab] * lost)
+    return (np.concatenate([ti, t_left[fast.track_idx]]),
+            np.concatenate([dj, d_left[fast.det_idx]]))
 
 
 def greedy_keep(boxes: np.ndarray, scores: np.ndarray, labels: np.ndarray,

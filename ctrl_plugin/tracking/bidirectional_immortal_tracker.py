@@ -11,8 +11,11 @@ Per sequence, frame by frame (world frame, boxes ``(x, y, z_bottom, l, w, h, yaw
    distance in BEV (Hungarian, class-specific gates): a track seen once has no velocity yet,
    so an object moving more than its own size per frame would never overlap its prediction;
    its gate grows with ``max_speed · Δt``. Tracks lost for longer than ``distance_max_lost_s``
-   take part only in the IoU round. With ``init_velocity`` a track's velocity is set from its
-   first two observations. Matched tracks are updated; unmatched detections start tracks
+   take part only in the IoU round. A **fast pass** (``along_speeds``) then lets a track seen
+   once, in the previous frame, take a leftover detection far along its box heading (fast
+   and oncoming traffic, or any object passing a moving ego in the sensor frame), never far
+   to its side. With ``init_velocity`` a track's velocity is set from its first two
+   observations. Matched tracks are updated; unmatched detections start tracks
    (birth after one hit) unless ``birth_iou`` marks them as a duplicate of a detection that a
    track took in this frame; unmatched tracks are **never deleted** — they keep being
    predicted.
@@ -30,7 +33,7 @@ Per sequence, frame by frame (world frame, boxes ``(x, y, z_bottom, l, w, h, yaw
    from the last to the first, to estimate the state at the first observation; the track is
    then extended into the past with the same long/short policy (``EXTENDED_BACKWARD``).
 
-The defaults are the issue-15 settings (:data:`OFFLINE_SETTINGS`, chosen on the bench val
+The defaults are our settings (:data:`OFFLINE_SETTINGS`, chosen on the bench val
 split; README "Tracker"); :data:`PAPER_SETTINGS` restores the paper's / official
 ImmortalTracker behaviour (IoU round only, predicted gaps, every birth, extension scores
 ``0.9^k``).
@@ -51,11 +54,12 @@ from ..geometry.transforms import check_pose
 from ..structures import FrameDetections, TrackSet, TrackSource
 from ..structures.track import tracks_from_columns
 from .association import (
+    DistanceGates,
     affinity,
     associate,
-    associate_by_distance,
     associate_cascade,
     associate_sparse,
+    distance_round,
     nms_bev,
     suppress_births,
 )
@@ -117,6 +121,15 @@ class BidirectionalImmortalTracker:
             previous frame are matched first; tracks lost longer take only the detections
             those leave, so a coasting old track cannot take over an object that a live track
             follows.
+        along_speeds: per class index, m/s, or None (off): the fast pass of the distance
+            round (ours). A track seen once, in the previous frame only, that the distance
+            round left unmatched may take a detection left over up to ``gate + along_speed ·
+            Δt`` **along its box heading** and ``gate + max_speed · Δt`` across it (a
+            vehicle moves along its heading; a class whose value is not above its
+            ``max_speeds`` has no fast pass). Vehicles 40 m/s (highway traffic, and an
+            oncoming car closing in at the sum of two urban speeds in the sensor frame),
+            pedestrians 15 m/s (in the sensor frame a pedestrian passes a moving ego at the
+            ego's speed), cyclists none.
     """
 
     def __init__(self, *, num_classes: int = 3, match_threshold: float = 0.1,
@@ -131,12 +144,13 @@ class BidirectionalImmortalTracker:
                  distance_max_lost_s: float = 1.0, fill_mode: str = 'interpolate',
                  max_fill_gap: Optional[int] = None, min_extend_observations: int = 1,
                  min_hits: int = 1, init_velocity: bool = True,
-                 birth_iou=(0.4, 0.0, None), recent_first: bool = True) -> None:
+                 birth_iou=(0.4, 0.0, None), recent_first: bool = True,
+                 along_speeds: Optional[Seq[float]] = (40.0, 15.0, 12.0)) -> None:
         check_tracker_args(num_classes=num_classes, match_metric=match_metric,
                            fill_mode=fill_mode, distance_gates=distance_gates,
                            max_speeds=max_speeds, max_fill_gap=max_fill_gap, min_hits=min_hits,
                            min_extend_observations=min_extend_observations,
-                           birth_iou=birth_iou)
+                           birth_iou=birth_iou, along_speeds=along_speeds)
         self.distance_round = distance_round
         self.distance_gates = np.asarray(distance_gates, np.float64)
         self.max_speeds = np.asarray(max_speeds, np.float64)
@@ -149,6 +163,8 @@ class BidirectionalImmortalTracker:
         self.init_velocity = bool(init_velocity)
         self.birth_iou = birth_iou
         self.recent_first = bool(recent_first)
+        self.along_speeds = None if along_speeds is None else np.asarray(along_speeds,
+                                                                         np.float64)
         self.num_classes = num_classes
         self.match_threshold = match_threshold
         self.match_metric = match_metric
@@ -311,6 +327,7 @@ class BidirectionalImmortalTracker:
             long_track_frames=self.long_track_frames, extend_frames=self.extend_frames,
             fill_mode=self.fill_mode, max_fill_gap=self.max_fill_gap,
             distance_round=self.distance_round, recent_first=self.recent_first,
+            along_speeds=None if self.along_speeds is None else self.along_speeds.tolist(),
             init_velocity=self.init_velocity,
             birth_iou=None if self.birth_iou is None else (
                 float(self.birth_iou) if np.isscalar(self.birth_iou) else list(self.birth_iou)),
@@ -374,12 +391,13 @@ class BidirectionalImmortalTracker:
         rows = np.flatnonzero(free & (self.last_frame >= 0) & (lost_s <= self.distance_max_lost_s))
         if not len(rows):
             return empty
-        lab = self.labels[rows]
-        gates = self.distance_gates[lab] + np.where(
-            self.num_obs[rows] < 2, self.max_speeds[lab], self.gate_growth) * lost_s[rows]
-        res = associate_by_distance(predicted[rows, :2], world[free_dets, :2], lab,
-                                    labels[free_dets], gates)
-        return rows[res.track_idx], free_dets[res.det_idx]
+        ti, dj = distance_round(
+            predicted[rows, :2], predicted[rows, 6], world[free_dets, :2], self.labels[rows],
+            labels[free_dets], self.num_obs[rows], lost_s[rows],
+            self.last_frame[rows] == len(self.timestamps) - 2,
+            DistanceGates(self.distance_gates, self.max_speeds, self.gate_growth,
+                          self.along_speeds))
+        return rows[ti], free_dets[dj]
 
     @staticmethod
     def _concat(chunks: List[tuple]) -> tuple:

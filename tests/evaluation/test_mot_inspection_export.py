@@ -250,3 +250,32 @@ def test_report_table_and_flat():
     table = rep.table('test')
     assert 'Car' in table and '100.00' in table
     assert evaluate_detection(gt, two_objects()).ap[('Car', 1)] == pytest.approx(1.0)
+
+
+def test_id_flicker_golden():
+    """Object 0: tracks 100 (frames 0–4), 101 (frame 5), 102 (6–19): two changes 1 frame
+    apart → flicker. Object 1: 200 → 201 at frame 2, → 202 at frame 15 (13 frames apart) and
+    a missed frame 8 (no change) → no flicker. Share 1 / 2."""
+    from ctrl_plugin.evaluation.functional.mot import FLICKER_WINDOW, id_flicker
+    n = 20
+    gt = two_objects(n)
+    frames, xs, ids = [], [], []
+    for f in range(n):
+        frames.append(f)
+        xs.append(0.0)
+        ids.append(100 if f < 5 else 101 if f == 5 else 102)
+        if f != 8:
+            frames.append(f)
+            xs.append(20.0)
+            ids.append(200 if f < 2 else 201 if f < 15 else 202)
+    res = evaluate_mot(gt, tracks_set(frames, xs, ids, n_frames=n))['Car']
+    assert res.num_objects == 2 and res.flicker == pytest.approx(0.5)
+    assert res.flicker_pct == pytest.approx(50.0)
+    assert evaluate_mot(gt, two_objects(n))['Car'].flicker == 0.0
+    # the pure function: changes exactly FLICKER_WINDOW frames apart do not count
+    g, t = np.array([0]), np.array([7])
+    matches = [('s', 0, g, t), ('s', 1, g, t + 1), ('s', 1 + FLICKER_WINDOW, g, t + 2)]
+    assert id_flicker(matches, 1) == 0.0
+    matches[2] = ('s', FLICKER_WINDOW, g, t + 2)
+    assert id_flicker(matches, 1) == 1.0
+    assert np.isnan(id_flicker([], 0)) and id_flicker([], 3) == 0.0

@@ -30,6 +30,13 @@ at once (``(C, K)`` arrays over cutoffs × admissible pairs); the Hungarian step
 where a cutoff's remaining admissible pairs are not already one-to-one, once per distinct
 set of available pairs.
 
+**Id flicker** (ours, not an official metric): at the chosen cutoff, the share of GT objects
+(LEVEL_2 GT tracks of the class) whose matched track id changes at least twice within
+``FLICKER_WINDOW`` (10) consecutive frames — what a person reviewing the labels sees as
+flicker, e.g. an object covered by a chain of one-frame tracks. A change is a matched frame
+whose track differs from the object's previous matched frame (frames without a match do not
+count; re-acquiring the same track is no change). Not computed with ``rules='motmetrics'``.
+
 Documented limits (not targets): float32 IoU of the official op near a threshold, and
 duplicate track ids inside one frame (the official op ignores all but one of them; here each
 counts).
@@ -47,6 +54,7 @@ from .eval_set import EvalSet
 
 MOT_CUTOFFS = DEFAULT_CUTOFFS
 MOT_RULES = ('waymo', 'motmetrics')
+FLICKER_WINDOW = 10
 
 
 @dataclass
@@ -59,6 +67,8 @@ class MOTResult:
         mismatches, matches: counts at the chosen cutoff.
         num_gt: LEVEL_2 GT boxes of the class (> 0 points).
         cutoff: the chosen score cutoff (0 when no cutoff has MOTA > 0).
+        flicker: share of GT objects with id flicker at that cutoff (module doc; NaN with
+            ``rules='motmetrics'``); num_objects: GT objects of the class.
     """
 
     mota: float
@@ -70,6 +80,13 @@ class MOTResult:
     matches: int
     num_gt: int
     cutoff: float
+    flicker: float = float('nan')
+    num_objects: int = 0
+
+    @property
+    def flicker_pct(self) -> float:
+        """Id flicker as % of the GT objects."""
+        return 100.0 * self.flicker
 
 
 @dataclass
@@ -82,6 +99,7 @@ class _Frame:
     pred_scores: np.ndarray
     dense: Optional[np.ndarray] = None
     pairs: Optional[object] = None
+    frame_idx: int = -1
 
     @property
     def iou(self) -> np.ndarray:
@@ -123,7 +141,7 @@ def _frames(gt: EvalSet, pred: EvalSet, label: int, pairs: tuple = None) -> Dict
         seq_name, frame_idx = keys.get(fid, ('?', fid))
         out.setdefault(seq_name, []).append((frame_idx, _Frame(
             gt.track_ids[gi], pred.track_ids[pi], pred.scores[pi], iou,
-            known.get(fid) if iou is None else None)))
+            known.get(fid) if iou is None else None, int(frame_idx))))
     return {k: [f for _, f in sorted(v, key=lambda t: t[0])] for k, v in out.items()}
 
 
@@ -186,11 +204,13 @@ def _dense(ids: np.ndarray) -> Tuple[np.ndarray, int]:
     return inv.astype(np.int64), len(uniq)
 
 
-def _count_waymo(sequences: Dict[str, list], cutoffs: np.ndarray, thr: float) -> _Counts:
-    """The official walk (module doc) for all cutoffs at once."""
+def _count_waymo(sequences: Dict[str, list], cutoffs: np.ndarray, thr: float,
+                 record: Optional[list] = None) -> _Counts:
+    """The official walk (module doc) for all cutoffs at once; with ``record`` (one cutoff)
+    the matches are appended to it as ``(sequence, frame index, GT ids, track ids)``."""
     n_c = len(cutoffs)
     tot = _Counts(*(np.zeros(n_c) for _ in range(5)))
-    for frames in sequences.values():
+    for seq_name, frames in sequences.items():
         g_all, n_g = _dense(np.concatenate([f.gt_ids for f in frames] + [np.zeros(0, int)]))
         p_all, n_p = _dense(np.concatenate([f.pred_ids for f in frames] + [np.zeros(0, int)]))
         gm = np.full((n_c, max(n_g, 1)), -1, np.int64)   # M: GT → prediction track
@@ -231,6 +251,8 @@ def _count_waymo(sequences: Dict[str, list], cutoffs: np.ndarray, thr: float) ->
             # mismatches and the mapping update, over the matched (cutoff, pair) cells
             mr, mk = np.nonzero(matched)
             mg, mp = pg[mk], pp[mk]
+            if record is not None:
+                record.append((seq_name, fr.frame_idx, mg, mp))
             prev, other = gm[mr, mg], pm[mr, mp]
             present = np.zeros(max(n_g, 1), bool)
             present[gid] = True
@@ -285,6 +307,31 @@ def _hungarian(matched: np.ndarray, avail: np.ndarray, cut_rows: np.ndarray, ii:
         matched[np.ix_(cuts, chosen)] = True
 
 
+def id_flicker(matches: list, num_objects: int, window: int = FLICKER_WINDOW) -> float:
+    """Share of ``num_objects`` GT objects with id flicker (module doc) from the recorded
+    matches ``[(sequence, frame index, GT ids (M,), track ids (M,))]`` of one cutoff."""
+    if num_objects == 0:
+        return float('nan')
+    if not matches:
+        return 0.0
+    seq = np.concatenate([np.full(len(m[2]), i) for i, m in enumerate(matches)])
+    names = {}
+    seq_id = np.array([names.setdefault(matches[i][0], len(names)) for i in seq], np.int64)
+    frame = np.concatenate([np.full(len(m[2]), m[1]) for m in matches]).astype(np.int64)
+    gid = np.concatenate([m[2] for m in matches]).astype(np.int64)
+    tid = np.concatenate([m[3] for m in matches]).astype(np.int64)
+    order = np.lexsort((frame, gid, seq_id))
+    seq_id, frame, gid, tid = seq_id[order], frame[order], gid[order], tid[order]
+    same = (seq_id[1:] == seq_id[:-1]) & (gid[1:] == gid[:-1])
+    change = np.flatnonzero(same & (tid[1:] != tid[:-1])) + 1  # rows where the id changes
+    if len(change) < 2:
+        return 0.0
+    # two changes of one object less than `window` frames apart
+    c_obj = seq_id[change] * (gid.max() + 1) + gid[change]
+    close = (c_obj[1:] == c_obj[:-1]) & (frame[change[1:]] - frame[change[:-1]] < window)
+    return len(np.unique(c_obj[1:][close])) / num_objects
+
+
 def evaluate_mot(gt: EvalSet, pred: EvalSet, thresholds: Dict[str, float] = None,
                  classes: Seq[str] = CLASSES, cutoffs: np.ndarray = MOT_CUTOFFS,
                  pairs: Dict[int, tuple] = None, rules: str = 'waymo') -> Dict[str, MOTResult]:
@@ -311,8 +358,14 @@ def evaluate_mot(gt: EvalSet, pred: EvalSet, thresholds: Dict[str, float] = None
             continue
         seqs = _frames(gt, pred, label, pairs[label] if pairs else None)
         if rules == 'waymo':
-            results[name] = _best_waymo(_count_waymo(seqs, cutoffs, thresholds[name]),
-                                        cutoffs, num_gt)
+            best = _best_waymo(_count_waymo(seqs, cutoffs, thresholds[name]), cutoffs, num_gt)
+            matches: list = []
+            _count_waymo(seqs, np.array([best.cutoff]), thresholds[name], record=matches)
+            g = (gt.labels == label) & (gt.num_points != 0)
+            best.num_objects = len({(gt.frame_keys.get(int(f), ('?', 0))[0], int(t)) for f, t
+                                    in zip(gt.frame_id[g], gt.track_ids[g])})
+            best.flicker = id_flicker(matches, best.num_objects)
+            results[name] = best
             continue
         best = None
         for cutoff in cutoffs:

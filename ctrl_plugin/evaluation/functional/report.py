@@ -59,6 +59,8 @@ class EvaluationReport:
                 out[f'{c}/MOTA'] = m.mota
                 out[f'{c}/MOTP'] = m.motp
                 out[f'{c}/mismatch_%'] = 100.0 * m.mismatch_ratio
+                out[f'{c}/IDS'] = m.mismatches
+                out[f'{c}/flicker_%'] = m.flicker_pct
         for lv in (1, 2):
             out[f'mean/L{lv}_3D_APH'] = self.det_3d.mean('aph', lv)
         return {k: float(v) for k, v in out.items()}
@@ -66,7 +68,7 @@ class EvaluationReport:
     def table(self, title: str = '') -> str:
         """Classes as rows, metrics as columns (AP/APH in %, like the paper)."""
         cols = ['L1 AP', 'L1 APH', 'L2 AP', 'L2 APH', 'L2 BEV', 'L2 strict', 'T-FN%',
-                'H-FP%', 'H-TP%'] + (['MOTA', 'IDS'] if self.mot else [])
+                'H-FP%', 'H-TP%'] + (['MOTA', 'IDS', 'flicker%'] if self.mot else [])
         head = f'{"class":<11}' + ''.join(f'{c:>10}' for c in cols) + f'{"#GT L2":>9}'
         lines = ([title] if title else []) + [head, '-' * len(head)]
         for c in self.classes:
@@ -79,8 +81,8 @@ class EvaluationReport:
             row = f'{c:<11}' + ''.join(f'{v:>10.2f}' for v in vals)
             if self.mot:
                 m = self.mot.get(c)
-                row += (f'{100 * m.mota:>10.2f}{m.mismatches:>10d}' if m else
-                        f'{"nan":>10}{"-":>10}')
+                row += (f'{100 * m.mota:>10.2f}{m.mismatches:>10d}{m.flicker_pct:>10.2f}'
+                        if m else f'{"nan":>10}{"-":>10}{"nan":>10}')
             lines.append(row + f'{self.det_3d.num_gt[(c, 2)]:>9d}')
         lines.append(f'{"mean":<11}{"":>10}{100 * self.det_3d.mean("aph", 1):>10.2f}{"":>10}'
                      f'{100 * self.det_3d.mean("aph", 2):>10.2f}')
@@ -137,7 +139,10 @@ def json_safe(flat: Dict[str, float]) -> Dict[str, Optional[float]]:
 #: columns of :func:`stage_table`: (header, flat metric key without the class prefix)
 STAGE_COLUMNS = (('L1 AP', 'L1_3D_AP'), ('L1 APH', 'L1_3D_APH'), ('L2 AP', 'L2_3D_AP'),
                  ('L2 APH', 'L2_3D_APH'), ('L2 strict', 'L2_3D_AP_strict'), ('T-FN%', 'T-FN_%'),
-                 ('H-FP%', 'H-FP_%'), ('H-TP%', 'H-TP_%'), ('MOTA', 'MOTA'))
+                 ('H-FP%', 'H-FP_%'), ('H-TP%', 'H-TP_%'), ('MOTA', 'MOTA'), ('IDS', 'IDS'),
+                 ('flicker%', 'flicker_%'))
+#: flat keys that are counts (printed as integers, not scaled)
+COUNT_KEYS = ('IDS',)
 
 
 def stage_table(stages: Seq, reference: Optional[str] = None, title: str = '',
@@ -162,6 +167,9 @@ def stage_table(stages: Seq, reference: Optional[str] = None, title: str = '',
                 v = metrics.get(f'{cls}/{key}')
                 v = None if v is None or not np.isfinite(v) else v
                 scale = 1.0 if key.endswith('_%') else 100.0
+                if v is not None and key in COUNT_KEYS:
+                    row += f'{int(round(v)):>10d}'
+                    continue
                 row += f'{"n/a":>10}' if v is None else f'{scale * v:>10.2f}'
             if ref is not None:
                 a, b = metrics.get(f'{cls}/L2_3D_APH'), ref.get(f'{cls}/L2_3D_APH')

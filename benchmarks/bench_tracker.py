@@ -5,8 +5,8 @@
 
 **Speed**: a 200-frame sequence of objects moving at constant velocity in 3 classes, detected
 with 90 % probability with box noise, plus false positives, ``D`` detections per frame (50, 100,
-200, 400), default settings and the paper's. Target: ``D = 200`` tracked in < 1 s (≥ 200
-frames/s) on one core, both settings.
+200, 400), default settings and the paper's; the best of ``REPEATS`` runs. Target: ``D = 200``
+tracked in < 1 s (≥ 200 frames/s) on one core, both settings.
 
 **Quality** — suites ``name=GT_DIR,DET_DIR[,nopose][,fast]`` (``--suite``, repeatable; the
 defaults need the main job's detections, ``tools/synth.py --preset bench_crossing`` /
@@ -40,6 +40,7 @@ from ctrl_plugin.tracking.settings import URBAN_SETTINGS
 
 TARGET_S = 1.0
 FRAMES = 200
+REPEATS = 3
 
 
 def synthetic_detections(per_frame: int, seed: int = 0):
@@ -77,9 +78,12 @@ def speed_table() -> bool:
         stamps = np.arange(FRAMES) * 0.1
         poses = np.repeat(np.eye(4)[None], FRAMES, axis=0)
         for label, kw in (('default', {}), ('paper', PAPER_SETTINGS)):
-            start = time.perf_counter()
-            ts = track_sequence(frames, stamps, poses, BidirectionalImmortalTracker(**kw))
-            sec = time.perf_counter() - start
+            times = []
+            for _ in range(REPEATS):  # the best of a few runs: other load only adds time
+                start = time.perf_counter()
+                ts = track_sequence(frames, stamps, poses, BidirectionalImmortalTracker(**kw))
+                times.append(time.perf_counter() - start)
+            sec = min(times)
             print(f'{per_frame:>17d}{label:>10}{sec:>9.2f}{FRAMES / sec:>10.0f}{len(ts):>8d}')
             if per_frame == 200:
                 ok &= sec < TARGET_S

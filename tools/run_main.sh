@@ -15,7 +15,7 @@
 #   4. bench test the same way (the models exist now: nothing is trained);
 #   5. PandaSet 002 with the models trained on the synthetic bench (the domain gap).
 # Val is for choosing; test is reported. Every step resumes (--resume): a second run redoes
-# only what changed. DETECTOR=simulated (default: the simulated detector v2,
+# only what changed. DETECTOR=simulated (default: the simulated detector v3,
 # configs/autolabel/autolabel_synthetic.py) or fsd (FSD trained on the bench first,
 # configs/autolabel/autolabel_synthetic_fsd.py; hours on 2 cores, see README "FSD").
 # The stage-by-stage benchmark with its ablations and targets: benchmarks/run_all_stages.sh.

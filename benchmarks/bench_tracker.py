@@ -122,6 +122,20 @@ def parse_suite(text: str) -> tuple:
     return name, parts[0], parts[1], 'nopose' in flags, 'fast' in flags
 
 
+def parse_variant(text: str) -> tuple:
+    """``NAME=JSON`` → ``(name, tracker kwargs)`` (the defaults with the JSON's changes)."""
+    import json
+    name, sep, body = text.partition('=')
+    try:
+        kw = json.loads(body) if sep and name else None
+    except json.JSONDecodeError as err:
+        raise SystemExit(f'--variant {text!r}: {err}') from None
+    if not isinstance(kw, dict):
+        raise SystemExit(f'--variant {text!r}: expected NAME={{"argument": value, ...}}')
+    BidirectionalImmortalTracker(**kw)  # a wrong argument is refused here, by name
+    return name[:24], kw
+
+
 def load_suite(gt_root: str, det_root: str, nopose: bool) -> tuple:
     """Sequences (poses replaced by the identity with ``nopose``) and their detections."""
     from dataclasses import replace
@@ -136,7 +150,8 @@ def load_suite(gt_root: str, det_root: str, nopose: bool) -> tuple:
     return seqs, dets
 
 
-def quality_table(name: str, seqs, dets, ablation: bool, fast: bool = False) -> list:
+def quality_table(name: str, seqs, dets, ablation: bool, fast: bool = False,
+                  extra: dict = None) -> list:
     """Print one suite's table; return the target lines ``(text, ok)``."""
     from ctrl_plugin.evaluation.functional import (
         detections_eval_set,
@@ -157,6 +172,7 @@ def quality_table(name: str, seqs, dets, ablation: bool, fast: bool = False) -> 
                f'{"-":>11}'
     print(row + f'{sum(len(f.scores) for d in dets for f in d.frames):>9d}')
     variants = dict(PAPER_VARIANTS) if ablation else {}
+    variants.update(extra or {})
     variants.update({PAPER: PAPER_SETTINGS, URBAN: URBAN_SETTINGS, OURS: {}})
     got = {}
     for label, kw in variants.items():
@@ -204,9 +220,13 @@ def main(argv=None) -> int:
     """Run the benchmark."""
     parser = argparse.ArgumentParser()
     parser.add_argument('--quality', action='store_true')
+    parser.add_argument('--variant', action='append', default=[],
+                        help='NAME=JSON: an extra row with these tracker arguments, e.g. '
+                        '\'plain 25={"max_speeds": [25, 3, 12], "along_speeds": null}\'')
     parser.add_argument('--suite', action='append', help='name=GT_DIR,DET_DIR[,nopose][,fast] '
                         '(repeatable; default: DEFAULT_SUITES)')
     args = parser.parse_args(argv)
+    extra = dict(parse_variant(v) for v in args.variant)
     torch.set_num_threads(1)
     ok = speed_table()
     if args.quality:
@@ -214,7 +234,7 @@ def main(argv=None) -> int:
         for k, text in enumerate(args.suite or DEFAULT_SUITES):
             name, gt, dets, nopose, fast = parse_suite(text)
             lines += quality_table(name, *load_suite(gt, dets, nopose), ablation=k == 0,
-                                   fast=fast)
+                                   fast=fast, extra=extra)
         print('\ntargets (default vs paper settings):')
         for text, good in lines:
             print(f'  {text} -> {"yes" if good else "NO"}')

@@ -42,3 +42,14 @@ def test_quality_table_on_a_tiny_sequence(tiny_sequence):
     assert 'default, no fast pass' in out and 'flick%' in out
     assert any('no fast pass' in text for text, _ in lines)
     assert np.all([isinstance(ok, (bool, np.bool_)) for _, ok in lines])
+
+
+def test_parse_variant():
+    bench = load_tool('bench_tracker', 'benchmarks')
+    assert bench.parse_variant('plain 25={"max_speeds": [25, 3, 12]}') == (
+        'plain 25', {'max_speeds': [25, 3, 12]})
+    for bad in ('x', 'x=[1]', 'x={bad'):
+        with pytest.raises(SystemExit, match='--variant'):
+            bench.parse_variant(bad)
+    with pytest.raises(TypeError):
+        bench.parse_variant('x={"no_such_argument": 1}')

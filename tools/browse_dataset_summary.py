@@ -49,7 +49,9 @@ def summarise(dataset) -> dict:
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
+    from ctrl_plugin.utils.config_keys import warn_unknown_keys
     cfg = Config.fromfile(args.config)
+    warn_unknown_keys(args.config, args.cfg_options or ())
     if args.cfg_options:
         cfg.merge_from_dict(args.cfg_options)
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))

@@ -59,11 +59,14 @@ class TrackRefineMetric(BaseMetric):
             world = inst.get('boxes_world')
             if world is None or not len(world):
                 continue
+            frames = to_numpy(inst['frame_idx']).astype(np.int64)
+            source = inst.get('source')
             self.results.append(dict(sequence_name=res['sequence_name'],
                                      track_id=str(res['track_id']), label=int(res['label']),
-                                     frames=to_numpy(inst['frame_idx']).astype(np.int64),
-                                     boxes_world=np.asarray(world, np.float64),
-                                     scores=to_numpy(inst['scores_3d']).astype(np.float64)))
+                                     frames=frames, boxes_world=np.asarray(world, np.float64),
+                                     scores=to_numpy(inst['scores_3d']).astype(np.float64),
+                                     source=np.zeros(len(frames), np.int8) if source is None
+                                     else to_numpy(source).astype(np.int8)))
 
     def compute_metrics(self, results: List[dict]) -> Dict[str, float]:
         """Merge pieces, build TrackSets, evaluate; logs the table."""
@@ -72,14 +75,15 @@ class TrackRefineMetric(BaseMetric):
         for r in results:
             key = (r['sequence_name'], r['track_id'])
             labels[key] = r['label']
-            for f, b, s in zip(r['frames'], r['boxes_world'], r['scores']):
-                tracks[key]['rows'].append((int(f), b, float(s)))
+            source = r.get('source', np.zeros(len(r['frames']), np.int8))
+            for f, b, s, src in zip(r['frames'], r['boxes_world'], r['scores'], source):
+                tracks[key]['rows'].append((int(f), b, float(s), int(src)))
         by_seq = defaultdict(list)
         for (seq, tid), data in tracks.items():
-            rows = sorted({f: (f, b, s) for f, b, s in data['rows']}.values(),
-                          key=lambda x: x[0])
+            rows = sorted({row[0]: row for row in data['rows']}.values(), key=lambda x: x[0])
             by_seq[seq].append(Track(tid, labels[(seq, tid)], [r[0] for r in rows],
-                                     np.stack([r[1] for r in rows]), [r[2] for r in rows]))
+                                     np.stack([r[1] for r in rows]), [r[2] for r in rows],
+                                     np.array([r[3] for r in rows], np.int8)))
         # every GT sequence of the split counts, also those without any refined track
         if self.sequences is not None:
             extra = sorted(set(by_seq) - set(self.sequences))

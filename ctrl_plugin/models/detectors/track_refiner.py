@@ -102,8 +102,10 @@ class TrackRefiner(Base3DDetector):
         ``pred_instances_3d`` holds one row per proposal: ``bboxes_3d``
         (:class:`LiDARInstance3DBoxes`, refined, in the track's **reference pose**,
         ``(x, y, z_bottom, l, w, h, yaw)``), ``scores_3d``, ``labels_3d``, ``frame_idx`` (int64
-        tensor) and, when the track's ``ref_pose`` is known, ``boxes_world`` (numpy float64
-        ``(F, 7)``, world frame). The metainfo carries ``track_id``, ``label``,
+        tensor), ``source`` (int64 :class:`~ctrl_plugin.structures.TrackSource` of each
+        proposal: observed, filled, extended — where the box came from), ``proposal_scores``
+        (the input scores) and, when the track's ``ref_pose`` is known, ``boxes_world`` (numpy
+        float64 ``(F, 7)``, world frame). The metainfo carries ``track_id``, ``label``,
         ``sequence_name``, ``ref_pose`` and, for a TTA view (``TrackTTAView`` in the
         pipeline), ``tta_view``: that view's boxes are mapped back to the original reference
         pose here, so every output is in the same frame. mmdet3d's ``DumpResults`` pickles
@@ -118,6 +120,9 @@ class TrackRefiner(Base3DDetector):
             scores = scores ** self.score_fusion * prop ** (1.0 - self.score_fusion)
         offsets = inputs['proposal_offset'].tolist()
         frames = inputs['proposal_frame']
+        sources = inputs.get('proposal_source')
+        if sources is None:  # batches without it (older pipelines): every box observed
+            sources = torch.zeros_like(frames)
         results = []
         for b, meta in enumerate(data_samples or [{}] * (len(offsets) - 1)):
             s, e = offsets[b], offsets[b + 1]
@@ -131,6 +136,8 @@ class TrackRefiner(Base3DDetector):
             inst.labels_3d = torch.full((e - s,), -1 if label is None else int(label),
                                         dtype=torch.int64)
             inst.frame_idx = frames[s:e].cpu().long()
+            inst.source = sources[s:e].cpu().long()
+            inst.proposal_scores = inputs['proposal_scores'][s:e].detach().cpu().float()
             metainfo = dict(track_id=meta.get('track_id'), label=label,
                             sequence_name=meta.get('sequence_name'))
             if meta.get('tta_view'):

@@ -88,6 +88,9 @@ class TrackTTAModel(BaseTTAModel):
         inst.scores_3d = torch.from_numpy(merged.scores).float()
         inst.labels_3d = first.pred_instances_3d.labels_3d.clone()
         inst.frame_idx = first.pred_instances_3d.frame_idx.clone()
+        for key in ('source', 'proposal_scores'):  # the same proposals in every view
+            if key in first.pred_instances_3d:
+                inst[key] = first.pred_instances_3d[key].clone()
         if 'ref_pose' in meta:
             inst.boxes_world = (transform_boxes(merged.boxes, np.asarray(meta['ref_pose']))
                                 if len(frames) else np.zeros((0, 7)))

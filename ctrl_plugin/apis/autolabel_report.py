@@ -156,6 +156,10 @@ def _shapes_picture(seq: Sequence, out_dir: str, before_ts: TrackSet, after: Tra
     return plot_track_shapes(path, rows, title=f'{seq.name}: stacked shapes')
 
 
+#: what quality.txt and the report say for sequences without GT
+NO_GT = 'no GT: quality not scored'
+
+
 def write_report(labeler, seqs: List[Sequence], out_dir: str, result) -> str:
     """Write ``report.md`` and ``report.html`` under ``out_dir``; returns the ``.md`` path."""
     s = labeler.settings
@@ -177,6 +181,13 @@ def write_report(labeler, seqs: List[Sequence], out_dir: str, result) -> str:
         with open(os.path.join(out_dir, 'quality.txt'), 'w') as fh:
             fh.write(result.quality + '\n')
         blocks += [('h2', 'Quality against the GT (LEVEL_2)'), ('table', head, rows)]
+    elif seqs:  # unlabelled (or partly labelled) sequences: the labels are made, not scored
+        labelled = sum(all(f.gt is not None for f in q.frames) for q in seqs)
+        result.quality = (f'{NO_GT}: {labelled} of {len(seqs)} sequence(s) have GT in every '
+                          'frame (the quality table needs it in all of them)')
+        with open(os.path.join(out_dir, 'quality.txt'), 'w') as fh:
+            fh.write(result.quality + '\n')
+        blocks += [('h2', 'Quality against the GT'), ('p', result.quality)]
     folder = 'proposals'
     for seq in seqs[:int(opts['max_sequences'])]:
         blocks.append(('h2', f'Sequence {seq.name}'))

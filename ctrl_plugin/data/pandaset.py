@@ -26,7 +26,7 @@ Data: PandaSet, Scale AI & Hesai Photonics (pandaset.org), CC BY 4.0 + Dataset T
 """
 import json
 import os
-from typing import Iterator, List, Union
+from typing import Iterator, List, Optional, Union
 
 import numpy as np
 
@@ -52,7 +52,8 @@ class PandaSetReader:
     """Iterate one PandaSet sequence as ego-frame :class:`FrameData`.
 
     Args:
-        seq_dir: the sequence directory (``points/``, ``poses.npz``, ``cuboids.parquet``).
+        seq_dir: the sequence directory (``points/``, ``poses.npz`` and, for a labelled
+            sequence, ``cuboids.parquet``; without it every frame is unlabelled: GT None).
         name: sequence name; default ``pandaset_<dirname suffix>`` (e.g. ``pandaset_002``).
 
     Raises:
@@ -64,7 +65,7 @@ class PandaSetReader:
         self.seq_dir = os.fspath(seq_dir)
         base = os.path.basename(os.path.normpath(self.seq_dir))
         self.name = name or (base if base.startswith('pandaset') else f'pandaset_{base}')
-        for rel in ('poses.npz', 'cuboids.parquet', 'points'):
+        for rel in ('poses.npz', 'points'):
             if not os.path.exists(os.path.join(self.seq_dir, rel)):
                 raise FileNotFoundError(f'PandaSet sequence {self.seq_dir}: missing {rel}')
         poses = read_npz(os.path.join(self.seq_dir, 'poses.npz'),
@@ -84,7 +85,8 @@ class PandaSetReader:
             raise ValueError(f'PandaSet sequence {self.seq_dir}: frame(s) {beyond[:5]} have no '
                              f'pose (poses.npz holds {len(self.poses)})')
         self.classes = DEFAULT_CLASSES
-        self._cuboids = self._read_cuboids()
+        self.labelled = os.path.exists(os.path.join(self.seq_dir, 'cuboids.parquet'))
+        self._cuboids = self._read_cuboids() if self.labelled else None
 
     def _frames_with_points(self) -> List[int]:
         listing = os.path.join(self.seq_dir, 'frames.json')
@@ -148,7 +150,10 @@ class PandaSetReader:
         return FrameData(float(self.timestamps[frame]), pose, points,
                          self._frame_gt(frame, pose, points), frame)
 
-    def _frame_gt(self, frame: int, pose: np.ndarray, points: np.ndarray) -> GTInstances:
+    def _frame_gt(self, frame: int, pose: np.ndarray, points: np.ndarray
+                  ) -> Optional[GTInstances]:
+        if self._cuboids is None:  # no cuboids.parquet: an unlabelled sequence
+            return None
         df = self._cuboids.get(frame)
         if df is None or len(df) == 0:
             return GTInstances.empty()

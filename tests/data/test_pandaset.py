@@ -39,3 +39,22 @@ def test_statistics(pandaset_sequence):
     assert stats.frames == 76 and 7.0 < stats.duration_s < 8.5
     assert stats.per_class['Car'].tracks > 10
     assert stats.mean_points_per_frame > 50_000
+
+
+def test_sequence_without_cuboids_is_unlabelled(tmp_path):
+    """A PandaSet directory without cuboids.parquet (the user's own, unlabelled data) is read
+    with GT None in every frame, points and poses as with the cuboids."""
+    import os
+
+    from ctrl_plugin.data import PandaSetReader
+    from tests.conftest import PANDASET_DIR
+    copy = tmp_path / 'pandaset_002'
+    copy.mkdir()
+    for name in os.listdir(PANDASET_DIR):
+        if name != 'cuboids.parquet':
+            os.symlink(PANDASET_DIR / name, copy / name)
+    bare, full = PandaSetReader(copy), PandaSetReader(PANDASET_DIR)
+    assert not bare.labelled and full.labelled and len(bare) == len(full) == 76
+    a, b = bare.read_frame(bare.frames[0]), full.read_frame(full.frames[0])
+    assert a.gt is None and b.gt is not None and len(b.gt) > 0
+    assert (a.points == b.points).all() and (a.ego2world == b.ego2world).all()

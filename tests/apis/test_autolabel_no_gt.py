@@ -1,0 +1,91 @@
+"""Labelling sequences without any annotation: with a detection directory, a DumpResults
+pickle and an mmdet3d config + checkpoint, the labels equal those of the same run on the
+same sequences with GT, box for box (GT only feeds the quality table), and the report says
+that quality is not scored."""
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ctrl_plugin.apis import AutoLabeler
+from ctrl_plugin.data import FrameData, read_sequence, write_sequence
+from ctrl_plugin.structures import TrackSet
+from tests.apis.test_autolabel import (  # noqa: F401 (fixtures)
+    _register_centroid_detector,
+    config,
+    smoke_checkpoint,
+    tiny_root,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope='module')
+def no_gt_root(tiny_root, tmp_path_factory):
+    """The tiny sequences with every annotation removed (points and poses kept)."""
+    root = tmp_path_factory.mktemp('no_gt') / 'seqs'
+    for name in sorted(os.listdir(tiny_root)):
+        seq = read_sequence(tiny_root / name)
+        frames = [FrameData(f.timestamp, f.ego2world, seq.load_points(i), None, f.sample_idx)
+                  for i, f in enumerate(seq.frames)]
+        write_sequence(root, name, frames, seq.metainfo)
+    return root
+
+
+def centroid_detector(tmp_path):
+    import torch
+    _register_centroid_detector()
+    base = REPO / 'configs' / '_base_' / 'datasets' / 'sequence_frames_3class.py'
+    det_cfg = tmp_path / 'centroid.py'
+    det_cfg.write_text(
+        f"_base_ = [{str(base)!r}]\n"
+        "model = dict(type='CentroidTestDetector', data_preprocessor=dict("
+        "type='Det3DDataPreprocessor'))\n"
+        "test_dataloader = dict(num_workers=0, persistent_workers=False)\n"
+        "test_cfg = dict(type='TestLoop')\n"
+        "env_cfg = dict(dist_cfg=dict(backend='gloo'))\n")
+    ckpt = tmp_path / 'centroid.pth'
+    torch.save(dict(state_dict=dict(offset=torch.zeros(2)), meta={}), ckpt)
+    return dict(type='mmdet3d', config=str(det_cfg), checkpoint=str(ckpt))
+
+
+def assert_same_labels(a_dir, b_dir, names):
+    for name in names:
+        a, b = TrackSet.load(a_dir / f'{name}.npz'), TrackSet.load(b_dir / f'{name}.npz')
+        assert len(a) > 0 and [t.track_id for t in a] == [t.track_id for t in b]
+        for ta, tb in zip(a, b):
+            np.testing.assert_array_equal(ta.frame_idx, tb.frame_idx)
+            np.testing.assert_array_equal(ta.source, tb.source)
+            np.testing.assert_allclose(ta.boxes_world, tb.boxes_world, atol=1e-6)
+            np.testing.assert_allclose(ta.scores, tb.scores, atol=1e-6)
+
+
+def test_labels_without_gt_equal_labels_with_gt(tiny_root, no_gt_root, smoke_checkpoint,
+                                                tmp_path):
+    names = sorted(os.listdir(tiny_root))
+    assert all(f.gt is None for n in names for f in read_sequence(no_gt_root / n).frames)
+    base = config(smoke_checkpoint)
+    base['postprocess'] = []  # the stand-in detector's boxes hold no points: keep them
+    # the detector run on the labelled copy: its detections and its DumpResults pickle are
+    # the inputs of the other two sources
+    mm = dict(base, detector=centroid_detector(tmp_path))
+    with_gt = AutoLabeler(mm).run(str(tiny_root), str(tmp_path / 'mm_gt'))
+    assert not with_gt.errors and 'Car' in with_gt.quality
+    sources = {
+        'mmdet3d': mm['detector'],
+        'results': dict(type='results',
+                        path=str(tmp_path / 'mm_gt' / 'work_detector' / 'results.pkl')),
+        'directory': dict(type='directory', path=str(tmp_path / 'mm_gt' / 'detections')),
+    }
+    for kind, det in sources.items():
+        out = tmp_path / f'{kind}_no_gt'
+        res = AutoLabeler(dict(base, detector=det)).run(str(no_gt_root), str(out))
+        assert not res.errors and res.sequences == names, kind
+        assert_same_labels(tmp_path / 'mm_gt' / 'final', out / 'final', names)
+        assert 'no GT: quality not scored' in res.quality, kind
+        assert 'no GT: quality not scored' in (out / 'quality.txt').read_text()
+        assert 'no GT: quality not scored' in (out / 'report.md').read_text()
+        labels = read_sequence(out / 'labels' / names[0])
+        assert sum(len(f.gt) for f in labels.frames) == sum(
+            len(t) for t in TrackSet.load(out / 'final' / f'{names[0]}.npz'))

@@ -88,7 +88,7 @@ def finish_job(job) -> dict:
     import torch
     torch.set_num_threads(1)
     import ctrl_plugin  # noqa: F401
-    seq_dir, in_path, out_dir, steps, keys, resume, strict = job
+    seq_dir, in_path, out_dir, steps, keys, resume, strict, provenance = job
     out = {}
     try:
         seq = read_sequence(seq_dir)
@@ -110,9 +110,9 @@ def finish_job(job) -> dict:
         else:
             start = time.perf_counter()
             ts = ts or TrackSet.load(final)
-            exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'))
+            exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), provenance)
             os.makedirs(os.path.dirname(samples), exist_ok=True)
-            exports.write_det3d_samples(samples, seq, ts)
+            exports.write_det3d_samples(samples, seq, ts, provenance)
             counts = counts_of(ts)
             write_key(samples, keys['export'], counts)
             out['export'] = (True, time.perf_counter() - start, counts)
@@ -128,8 +128,9 @@ def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], key
     """Post-processing and exports of this rank's sequences; the outcomes of every rank go
     into ``result``."""
     from ..utils.processes import run_jobs
+    prov = labeler.provenance()
     jobs = [(os.path.join(seq_root, n), refined_path(labeler, out_dir, n), out_dir,
-             labeler.settings['postprocess'], keys[n], resume, strict) for n in names]
+             labeler.settings['postprocess'], keys[n], resume, strict, prov) for n in names]
     print(f'[autolabel] post-processing and exports of {len(jobs)} sequence(s)')
     outcomes = dict(zip(names, run_jobs(finish_job, jobs, labeler.workers)))
     tally(gather_outcomes(outcomes), ('postprocess', 'export'), result)
@@ -147,13 +148,14 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
         infos += mmengine.load(os.path.join(out_dir, 'labels', s.name, 'sequence.pkl'))[
             'data_list']
     classes = seqs[0].classes if seqs else ('Car', 'Pedestrian', 'Cyclist')
-    exports.write_infos_pkl(os.path.join(out_dir, 'infos.pkl'), infos, classes)
+    prov = labeler.provenance()
+    exports.write_infos_pkl(os.path.join(out_dir, 'infos.pkl'), infos, classes, prov)
     if seqs:
-        exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs, finals)
+        exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs, finals, prov)
     with atomic_write(os.path.join(out_dir, 'errors.json'), 'w') as fh:
         json.dump(result.errors, fh, indent=1)
     with atomic_write(os.path.join(out_dir, 'manifest.json'), 'w') as fh:
-        json.dump(dict(settings=labeler.settings, sequences=result.sequences,
+        json.dump(dict(settings=labeler.settings, provenance=prov, sequences=result.sequences,
                        keys={n: keys[n] for n in result.sequences},
                        stages={k: vars(v) for k, v in result.stages.items()}), fh, indent=1,
                   default=str)

@@ -196,8 +196,13 @@ class AutoLabeler:
             ref, self._file_keys(ref['config'], ref['checkpoint'])],
             keys['trackdata'] if ref else keys['proposals'])
         keys['postprocess'] = stage_key(s['postprocess'], keys['refine'])
-        keys['export'] = stage_key('export-v1', keys['postprocess'])
+        keys['export'] = stage_key('export-v2', keys['postprocess'])  # v2: with provenance
         return keys
+
+    def provenance(self) -> dict:
+        """What makes this labeller's labels (:func:`~.provenance.build_provenance`)."""
+        from .provenance import build_provenance
+        return build_provenance(self.settings, self._file_keys)
 
     def _file_keys(self, *paths: Optional[str]) -> str:
         """Keys of the files' bytes, each file read once per labeler (not once per

@@ -11,7 +11,7 @@ path, not copied.
 """
 import os
 import pickle
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 
@@ -22,9 +22,11 @@ from ..structures.det3d_samples import trackset_to_det3d_samples
 from ..utils.io import atomic_directory, atomic_write
 
 
-def label_sequence(seq: Sequence, trackset: TrackSet, count_points: bool = True) -> tuple:
+def label_sequence(seq: Sequence, trackset: TrackSet, count_points: bool = True,
+                   provenance: Optional[dict] = None) -> tuple:
     """``(Sequence with predicted instances, per-frame (scores, sources))`` of ``trackset``
-    (world frame) on ``seq``'s frames; point files by absolute path."""
+    (world frame) on ``seq``'s frames; point files by absolute path; ``provenance``
+    (:mod:`.provenance`) goes into the metainfo."""
     by_frame = trackset.by_frame()
     frames, extra = [], []
     for i, frame in enumerate(seq.frames):
@@ -43,6 +45,8 @@ def label_sequence(seq: Sequence, trackset: TrackSet, count_points: bool = True)
                                   inst, frame.sample_idx, frame.num_points))
     meta = dict(seq.metainfo, labels_from='ctrl_plugin autolabel',
                 tracker_settings=trackset.metainfo)
+    if provenance is not None:
+        meta['provenance'] = provenance
     return Sequence(seq.name, frames, seq.root, meta), extra
 
 
@@ -60,35 +64,48 @@ def label_infos(labelled: Sequence, extra: list) -> List[dict]:
     return infos
 
 
-def write_label_sequence(seq: Sequence, trackset: TrackSet, out_root: str) -> List[dict]:
+def write_label_sequence(seq: Sequence, trackset: TrackSet, out_root: str,
+                         provenance: Optional[dict] = None) -> List[dict]:
     """Write ``out_root/<name>/sequence.pkl`` (atomically) with the predicted labels; returns
     its frame infos."""
-    labelled, extra = label_sequence(seq, trackset)
+    labelled, extra = label_sequence(seq, trackset, provenance=provenance)
     infos = label_infos(labelled, extra)
     with atomic_directory(os.path.join(out_root, seq.name)) as tmp:
         dump_index(labelled, tmp, infos)
     return infos
 
 
-def write_infos_pkl(path: str, infos: List[dict], classes) -> str:
-    """One mmdet3d-style info pickle (``metainfo`` + ``data_list`` of every frame)."""
+def write_infos_pkl(path: str, infos: List[dict], classes,
+                    provenance: Optional[dict] = None) -> str:
+    """One mmdet3d-style info pickle (``metainfo`` + ``data_list`` of every frame; the
+    ``provenance`` in the metainfo)."""
+    meta = dict(classes=list(classes), source='ctrl_plugin autolabel',
+                format_version=FORMAT_VERSION)
+    if provenance is not None:
+        meta['provenance'] = provenance
     with atomic_write(path, 'wb') as fh:
-        pickle.dump(dict(metainfo=dict(classes=list(classes), source='ctrl_plugin autolabel',
-                                       format_version=FORMAT_VERSION), data_list=infos), fh)
+        pickle.dump(dict(metainfo=meta, data_list=infos), fh)
     return path
 
 
-def write_det3d_samples(path: str, seq: Sequence, trackset: TrackSet) -> str:
-    """Per-frame ``Det3DDataSample`` list of one sequence, pickled (ego frames)."""
+def write_det3d_samples(path: str, seq: Sequence, trackset: TrackSet,
+                        provenance: Optional[dict] = None) -> str:
+    """Per-frame ``Det3DDataSample`` list of one sequence, pickled (ego frames); each sample's
+    metainfo carries the ``provenance``."""
     samples = trackset_to_det3d_samples(trackset, seq.poses)
+    if provenance is not None:
+        for sample in samples:
+            sample.set_metainfo(dict(provenance=provenance))
     with atomic_write(path, 'wb') as fh:
         pickle.dump(samples, fh)
     return path
 
 
-def write_waymo_npz(path: str, sequences: List[Sequence], tracksets: List[TrackSet]) -> str:
+def write_waymo_npz(path: str, sequences: List[Sequence], tracksets: List[TrackSet],
+                    provenance: Optional[dict] = None) -> str:
     """The Waymo-style interchange npz of all tracks (``tools/evaluate.py --dump-npz``
-    layout)."""
+    layout; the ``provenance`` as its JSON ``meta`` member)."""
     from ..evaluation.functional import trackset_eval_set
     from ..evaluation.functional.export import export_npz
-    return export_npz(trackset_eval_set(sequences, tracksets), path)
+    meta = None if provenance is None else dict(provenance=provenance)
+    return export_npz(trackset_eval_set(sequences, tracksets), path, meta)

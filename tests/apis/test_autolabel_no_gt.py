@@ -11,12 +11,7 @@ import pytest
 from ctrl_plugin.apis import AutoLabeler
 from ctrl_plugin.data import FrameData, read_sequence, write_sequence
 from ctrl_plugin.structures import TrackSet
-from tests.apis.test_autolabel import (  # noqa: F401 (fixtures)
-    _register_centroid_detector,
-    config,
-    smoke_checkpoint,
-    tiny_root,
-)
+from tests.apis.test_autolabel import _register_centroid_detector, config
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -89,3 +84,25 @@ def test_labels_without_gt_equal_labels_with_gt(tiny_root, no_gt_root, smoke_che
         labels = read_sequence(out / 'labels' / names[0])
         assert sum(len(f.gt) for f in labels.frames) == sum(
             len(t) for t in TrackSet.load(out / 'final' / f'{names[0]}.npz'))
+        check_provenance(out, names[0], kind)
+
+
+def check_provenance(out, name, kind):
+    """Every export records what made it: detector (its type and the content key of its
+    files), tracker, refiner (config / checkpoint keys), post-processing, version."""
+    import json
+    import pickle
+    prov = read_sequence(out / 'labels' / name).metainfo['provenance']
+    assert prov['detector']['type'] == kind and prov['detector']['simulated_from_gt'] is False
+    if kind != 'directory':
+        assert prov['detector']['content_key']
+    assert prov['made_by']['package'] == 'ctrl_plugin' and prov['made_by']['version']
+    assert prov['tracker']['type'] == 'BidirectionalImmortalTracker'
+    assert prov['refiner']['checkpoint_key'] and prov['postprocess'] == []
+    infos = pickle.loads((out / 'infos.pkl').read_bytes())
+    assert infos['metainfo']['provenance'] == prov
+    samples = pickle.loads((out / 'det3d_samples' / f'{name}.pkl').read_bytes())
+    assert samples[0].metainfo['provenance'] == prov
+    with np.load(out / 'waymo_pred.npz') as npz:
+        assert json.loads(str(npz['meta']))['provenance'] == prov
+    assert 'Made by ctrl_plugin' in (out / 'report.md').read_text()

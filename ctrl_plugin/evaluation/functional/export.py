@@ -18,11 +18,14 @@ from .eval_set import EvalSet
 WAYMO_CLASS_IDS = np.array([1, 2, 4])  # Car, Pedestrian, Cyclist → Waymo type
 
 
-def export_npz(eval_set: EvalSet, path: str) -> str:
-    """Write ``eval_set`` to ``path`` (atomically) and return the path."""
+def export_npz(eval_set: EvalSet, path: str, meta: dict = None) -> str:
+    """Write ``eval_set`` to ``path`` (atomically) and return the path; ``meta`` (JSON-able,
+    e.g. the labels' provenance) is stored as the JSON string member ``meta``."""
+    import json
     keys = sorted(eval_set.frame_keys)
+    extra = {} if meta is None else dict(meta=np.array(json.dumps(meta, sort_keys=True)))
     with atomic_write(path, 'wb') as fh:
-        write_npz(fh, frame_id=eval_set.frame_id, sequence_id=eval_set.sequence_id,
+        write_npz(fh, **extra, frame_id=eval_set.frame_id, sequence_id=eval_set.sequence_id,
                   box=lidar_to_waymo(eval_set.boxes), cls=WAYMO_CLASS_IDS[eval_set.labels],
                   score=eval_set.scores, track_id=eval_set.track_ids,
                   num_points=eval_set.num_points, difficulty=eval_set.difficulty,

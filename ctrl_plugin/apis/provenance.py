@@ -1,0 +1,87 @@
+"""What made a set of labels: recorded in every export of the auto-labeller (the label
+sequences' metainfo, ``infos.pkl``, ``det3d_samples``, ``waymo_pred.npz``) and in its report.
+
+:func:`build_provenance` gives a JSON-able dict:
+
+* ``made_by``: ``ctrl_plugin`` and its version, the git commit of the checkout when there is
+  one (None for an installed copy);
+* ``detector``: its settings, the content key of the files it reads (config + checkpoint,
+  DumpResults pickle) and ``simulated_from_gt`` — True for the simulated detector, whose
+  boxes are the GT perturbed: such labels are **not** a detector's;
+* ``tracker``, ``track_data``, ``postprocess``: the settings as run;
+* ``proposals`` and ``refiner``: settings, content keys of the model files, and what each
+  model was trained on (its ``<file>.trained_on.json`` when the auto-labeller trained it).
+"""
+import json
+import os
+import subprocess
+from typing import Callable, Optional
+
+#: the warning every export and the report carry for labels from GT-derived detections
+FROM_GT = ('labels made from detections simulated from the GT (the simulated detector): '
+           'not a detector\'s output')
+
+
+def project_version() -> dict:
+    """``dict(package, version, git_commit)``; the commit of the checkout the package was
+    imported from (None when it is not a git checkout or git is unavailable)."""
+    import ctrl_plugin
+    root = os.path.dirname(os.path.dirname(os.path.abspath(ctrl_plugin.__file__)))
+    commit = None
+    if os.path.exists(os.path.join(root, '.git')):
+        try:
+            out = subprocess.run(['git', '-C', root, 'rev-parse', 'HEAD'], capture_output=True,
+                                 text=True, timeout=10)
+            commit = out.stdout.strip() or None if out.returncode == 0 else None
+        except (OSError, subprocess.SubprocessError):
+            commit = None
+    return dict(package='ctrl_plugin', version=ctrl_plugin.__version__, git_commit=commit)
+
+
+def trained_on(path: Optional[str]) -> Optional[dict]:
+    """The ``<path>.trained_on.json`` record of a model file (None: none or unreadable)."""
+    if not path:
+        return None
+    try:
+        with open(path + '.trained_on.json') as fh:
+            record = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return {k: record[k] for k in ('train_root', 'sequences', 'seconds') if k in record}
+
+
+def build_provenance(settings: dict, file_keys: Callable[..., str]) -> dict:
+    """The provenance of labels made with the auto-labeller ``settings`` (its checked
+    settings dict); ``file_keys(*paths)`` gives the content key of files (the labeller's)."""
+    det = dict(settings['detector'])
+    if det['type'] == 'mmdet3d':
+        det['content_key'] = file_keys(det.get('config'), det.get('checkpoint'))
+    elif det['type'] == 'results':
+        det['content_key'] = file_keys(det.get('path'))
+    det['simulated_from_gt'] = det['type'] == 'simulated'
+    prop = dict(settings['proposals'])
+    if prop.get('rescorer'):
+        prop['rescorer_key'] = file_keys(prop['rescorer'])
+        prop['rescorer_trained_on'] = trained_on(prop['rescorer'])
+    ref = settings['refiner']
+    if ref is not None:
+        ref = dict(ref, config_key=file_keys(ref['config']),
+                   checkpoint_key=file_keys(ref['checkpoint']),
+                   trained_on=trained_on(ref['checkpoint']))
+    out = dict(made_by=project_version(), detector=det, tracker=settings['tracker'],
+               proposals=prop, track_data=settings['track_data'], refiner=ref,
+               postprocess=list(settings['postprocess']))
+    return json.loads(json.dumps(out, default=str))  # plain JSON types only
+
+
+def headline(prov: dict) -> str:
+    """One line for the report: detector, refiner, version (and the GT warning)."""
+    det = prov['detector']
+    what = det['type'] + (f" ({det.get('config')} @ {det.get('checkpoint')})"
+                          if det['type'] == 'mmdet3d' else '')
+    ref = prov['refiner']
+    made = prov['made_by']
+    text = (f"Made by {made['package']} {made['version']}"
+            f"{' @ ' + made['git_commit'][:12] if made.get('git_commit') else ''}; detector "
+            f"{what}; refiner {'none' if ref is None else ref['config']}.")
+    return (f'**Warning: {FROM_GT}.** ' + text) if det.get('simulated_from_gt') else text

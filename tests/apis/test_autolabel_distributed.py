@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from ctrl_plugin.structures import TrackSet
-from tests.apis.test_autolabel import REPO, config, smoke_checkpoint, tiny_root  # noqa: F401
+from tests.apis.test_autolabel import REPO, config
 
 
 def test_two_processes_label_like_one(tiny_root, smoke_checkpoint, tmp_path):  # noqa: F811

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ctrl_plugin.apis import AutoLabeler
-from tests.apis.test_autolabel import config, tiny_root  # noqa: F401  (fixture)
+from tests.apis.test_autolabel import config
 
 CHROMIUM = next((p for p in map(shutil.which, ('chromium', 'chromium-browser',
                                                'google-chrome')) if p), None)

@@ -15,7 +15,7 @@ from ctrl_plugin.apis import AutoLabeler
 from ctrl_plugin.apis.autolabel_training import stale_models
 from ctrl_plugin.postprocess import TrackRescorer, track_labels
 from ctrl_plugin.structures import SequenceDetections, TrackSet
-from tests.apis.test_autolabel import SMOKE, config, tiny_root  # noqa: F401  (fixture)
+from tests.apis.test_autolabel import config
 
 REPO = Path(__file__).resolve().parents[2]
 FSD_SMOKE = str(REPO / 'configs' / 'smoke' / 'fsd_smoke.py')

@@ -106,3 +106,48 @@ def check_provenance(out, name, kind):
     with np.load(out / 'waymo_pred.npz') as npz:
         assert json.loads(str(npz['meta']))['provenance'] == prov
     assert 'Made by ctrl_plugin' in (out / 'report.md').read_text()
+
+
+def test_a_detector_trains_on_the_exported_labels(tiny_root, smoke_checkpoint, tmp_path):
+    """The labels a user gets are training data: mmdet3d's ``Det3DDataset`` reads the
+    exported ``infos.pkl`` (points by path, boxes and labels), and the smoke FSD trains on
+    the exported label sequences with the mmdet3d CLI (one short epoch)."""
+    import torch
+    from mmdet3d.datasets import Det3DDataset
+    from mmengine.registry import init_default_scope
+    cfg = config(smoke_checkpoint)
+    cfg['postprocess'] = [dict(type='EmptyBoxRemover', min_points=1)]
+    out = tmp_path / 'out'
+    res = AutoLabeler(cfg).run(str(tiny_root), str(out))
+    assert not res.errors
+    names = sorted(os.listdir(tiny_root))
+    finals = {n: TrackSet.load(out / 'final' / f'{n}.npz') for n in names}
+
+    class LabelInfos(Det3DDataset):
+        METAINFO = dict(classes=('Car', 'Pedestrian', 'Cyclist'))
+
+    init_default_scope('mmdet3d')
+    ds = LabelInfos(data_root='', ann_file=str(out / 'infos.pkl'), data_prefix=dict(pts=''),
+                    pipeline=[dict(type='LoadPointsFromFile', coord_type='LIDAR', load_dim=5,
+                                   use_dim=4),
+                              dict(type='LoadAnnotations3D', with_bbox_3d=True,
+                                   with_label_3d=True),
+                              dict(type='Pack3DDetInputs',
+                                   keys=['points', 'gt_bboxes_3d', 'gt_labels_3d'])],
+                    filter_empty_gt=False, box_type_3d='LiDAR')
+    assert len(ds) == 24
+    sample = ds[0]
+    first = finals[names[0]].by_frame().get(0)
+    boxes = sample['data_samples'].gt_instances_3d.bboxes_3d  # the base class keeps arrays
+    boxes = getattr(boxes, 'tensor', boxes)
+    assert boxes.shape[0] == (0 if first is None else len(first.track_ids))
+    assert sample['inputs']['points'].shape[1] == 4 and torch.isfinite(boxes).all()
+    fsd = str(REPO / 'configs' / 'smoke' / 'fsd_smoke.py')
+    opts = [f'{k}_dataloader.dataset.data_root={out / "labels"}' for k in ('train', 'val',
+                                                                          'test')]
+    work = tmp_path / 'fsd'
+    from tests.conftest import load_tool
+    assert load_tool('train').main([fsd, '--work-dir', str(work), '--cfg-options', *opts,
+                                    'train_dataloader.dataset.frame_interval=4',
+                                    'train_cfg.val_interval=5']) == 0
+    assert (work / 'epoch_1.pth').is_file()

@@ -60,7 +60,9 @@ def main(argv=None) -> int:
     except ValueError as err:
         raise SystemExit(f'{args.config}: {err}') from None
     result = labeler.run(args.seq_root, args.out, resume=args.resume, strict=args.strict)
-    if result.quality:
+    if result.quality and result.quality.startswith('no GT'):
+        print(f'[autolabel] {result.quality}')
+    elif result.quality:
         print(f'[autolabel] quality of every stage on {args.seq_root}:')
         print(result.quality)
     if result.report:

@@ -26,5 +26,9 @@ postprocess = [
          height_margin=1.0, icp='generalized', max_correspondence=0.3, voxel_size=0.1,
          reference_gate=True),
 ]
+# exports: operating_point None (every box), or a JSON file of per-class score thresholds:
+# read when it exists, chosen (best MOTA of the labels per class) and written by a run whose
+# sequences have GT otherwise; the full set stays in final/ and infos_all.pkl
+export = dict(operating_point=None)
 # the report: sequences pictured, BEV frames per sequence, vehicle tracks in the shapes plot
 report = dict(max_sequences=4, bev_frames=1, shapes=3)

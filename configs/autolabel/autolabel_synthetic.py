@@ -16,3 +16,7 @@ refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
 # for about 13 min per 800 frames (2 shared cores). The base's list
 # (configs/_base_/autolabel.py) turns TCO back on.
 postprocess = [dict(type='EmptyBoxRemover', min_points=1)]
+# labels at an operating point: the main job labels bench val first, which chooses the
+# per-class thresholds (best MOTA) and writes them beside the models; test and PandaSet 002
+# read them
+export = dict(operating_point=f'{models}/operating_point.json')

@@ -7,7 +7,7 @@ Paths and keys as in :mod:`.autolabeler`; TrackSets are world frame.
 import json
 import os
 import time
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 import mmengine
 
@@ -25,6 +25,7 @@ from .autolabel_records import (
     up_to_date,
     write_key,
 )
+from .operating_point import apply_operating_point
 
 
 def refined_path(labeler, out_dir: str, name: str) -> str:
@@ -88,7 +89,7 @@ def finish_job(job) -> dict:
     import torch
     torch.set_num_threads(1)
     import ctrl_plugin  # noqa: F401
-    seq_dir, in_path, out_dir, steps, keys, resume, strict, provenance = job
+    seq_dir, in_path, out_dir, steps, keys, resume, strict, provenance, thresholds = job
     out = {}
     try:
         seq = read_sequence(seq_dir)
@@ -109,7 +110,7 @@ def finish_job(job) -> dict:
             out['export'] = (False, 0.0, recorded_counts(samples))
         else:
             start = time.perf_counter()
-            ts = ts or TrackSet.load(final)
+            ts = apply_operating_point(ts or TrackSet.load(final), thresholds)
             exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), provenance)
             os.makedirs(os.path.dirname(samples), exist_ok=True)
             exports.write_det3d_samples(samples, seq, ts, provenance)
@@ -129,11 +130,43 @@ def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], key
     into ``result``."""
     from ..utils.processes import run_jobs
     prov = labeler.provenance()
+    point = labeler.operating_point()
+    thresholds = None if point is None else point['thresholds']
     jobs = [(os.path.join(seq_root, n), refined_path(labeler, out_dir, n), out_dir,
-             labeler.settings['postprocess'], keys[n], resume, strict, prov) for n in names]
+             labeler.settings['postprocess'], keys[n], resume, strict, prov, thresholds)
+            for n in names]
     print(f'[autolabel] post-processing and exports of {len(jobs)} sequence(s)')
     outcomes = dict(zip(names, run_jobs(finish_job, jobs, labeler.workers)))
     tally(gather_outcomes(outcomes), ('postprocess', 'export'), result)
+
+
+def choose_operating_point_here(labeler, seq_root: str, out_dir: str, seqs, finals,
+                                keys) -> Optional[dict]:
+    """The run's operating point: the stored one; or, when ``export.operating_point`` names
+    a file that does not exist yet and every sequence has GT, the best-MOTA cutoffs of these
+    labels, written there — then this run's per-sequence exports are redone with it."""
+    from .operating_point import choose_operating_point, write_operating_point
+    path = labeler.settings['export'].get('operating_point')
+    point = labeler.operating_point()
+    if point is not None or not path or not seqs or not all(
+            f.gt is not None for s in seqs for f in s.frames):
+        return point
+    point = choose_operating_point(seqs, finals, dict(
+        seq_root=os.path.abspath(seq_root), out_dir=os.path.abspath(out_dir),
+        sequences=[s.name for s in seqs]), classes=tuple(seqs[0].classes))
+    write_operating_point(path, point)
+    print(f'[autolabel] operating point chosen on {seq_root} (best MOTA): '
+          f'{point["thresholds"]} -> {path}')
+    labeler.__dict__.pop('_file_key_cache', None)  # the operating point file is new
+    prov = labeler.provenance()
+    for seq, final in zip(seqs, finals):
+        ts = apply_operating_point(final, point['thresholds'])
+        exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), prov)
+        samples = os.path.join(out_dir, 'det3d_samples', seq.name + '.pkl')
+        exports.write_det3d_samples(samples, seq, ts, prov)
+        write_key(samples, labeler.stage_keys(os.path.join(seq_root, seq.name))['export'],
+                  counts_of(ts))
+    return point
 
 
 def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str:
@@ -143,6 +176,8 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     start = time.perf_counter()
     seqs = [read_sequence(os.path.join(seq_root, n)) for n in result.sequences]
     finals = [TrackSet.load(os.path.join(out_dir, 'final', s.name + '.npz')) for s in seqs]
+    point = choose_operating_point_here(labeler, seq_root, out_dir, seqs, finals, keys)
+    thresholds = None if point is None else point['thresholds']
     infos = []
     for s in seqs:
         infos += mmengine.load(os.path.join(out_dir, 'labels', s.name, 'sequence.pkl'))[
@@ -150,8 +185,14 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     classes = seqs[0].classes if seqs else ('Car', 'Pedestrian', 'Cyclist')
     prov = labeler.provenance()
     exports.write_infos_pkl(os.path.join(out_dir, 'infos.pkl'), infos, classes, prov)
+    if point is not None:  # the full, unthresholded set beside it
+        every = []
+        for s, f in zip(seqs, finals):
+            every += exports.label_infos(*exports.label_sequence(s, f, provenance=prov))
+        exports.write_infos_pkl(os.path.join(out_dir, 'infos_all.pkl'), every, classes, prov)
     if seqs:
-        exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs, finals, prov)
+        exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs,
+                                [apply_operating_point(f, thresholds) for f in finals], prov)
     with atomic_write(os.path.join(out_dir, 'errors.json'), 'w') as fh:
         json.dump(result.errors, fh, indent=1)
     with atomic_write(os.path.join(out_dir, 'manifest.json'), 'w') as fh:

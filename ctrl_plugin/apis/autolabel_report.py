@@ -165,8 +165,11 @@ def write_report(labeler, seqs: List[Sequence], out_dir: str, result) -> str:
     s = labeler.settings
     opts = dict(dict(max_sequences=4, bev_frames=1, shapes=3), **s['report'])
     ref = s['refiner']
+    from .operating_point import describe
     from .provenance import headline
     blocks = [('h1', 'Auto-labelling report'), ('p', headline(labeler.provenance())),
+              ('p', describe(labeler.operating_point(),
+                             s['export'].get('operating_point'))),
               ('p', f'{len(seqs)} sequence(s) labelled, {len(result.errors)} failed. '
                     f'Detector: {s["detector"]}; tracker: {s["tracker"]}; proposals: '
                     f'{s["proposals"]}; refiner: '

@@ -156,7 +156,8 @@ class AutoLabeler:
             track_data=dict(cfg.get('track_data') or {}),
             refiner=_refiner_cfg(cfg.get('refiner')),
             postprocess=list(cfg.get('postprocess') or []),
-            report=dict(cfg.get('report') or {}))
+            report=dict(cfg.get('report') or {}),
+            export=_export_cfg(cfg.get('export')))
         ref = self.settings['refiner']
         if ref is not None:
             if not os.path.isfile(ref['config']):
@@ -196,13 +197,28 @@ class AutoLabeler:
             ref, self._file_keys(ref['config'], ref['checkpoint'])],
             keys['trackdata'] if ref else keys['proposals'])
         keys['postprocess'] = stage_key(s['postprocess'], keys['refine'])
-        keys['export'] = stage_key('export-v2', keys['postprocess'])  # v2: with provenance
+        op = s['export'].get('operating_point')
+        keys['export'] = stage_key(['export-v3', self._file_keys(op)],  # v3: operating point
+                                   keys['postprocess'])
         return keys
 
     def provenance(self) -> dict:
-        """What makes this labeller's labels (:func:`~.provenance.build_provenance`)."""
+        """What makes this labeller's labels (:func:`~.provenance.build_provenance`), with
+        the operating point when its file exists."""
         from .provenance import build_provenance
-        return build_provenance(self.settings, self._file_keys)
+        prov = build_provenance(self.settings, self._file_keys)
+        point = self.operating_point()
+        prov['operating_point'] = None if point is None else dict(
+            thresholds=point['thresholds'], metric=point.get('metric'),
+            chosen_on=point.get('chosen_on'))
+        return prov
+
+    def operating_point(self) -> Optional[dict]:
+        """The stored operating point (:mod:`.operating_point`), None when none is set or
+        its file does not exist yet."""
+        from .operating_point import read_operating_point
+        path = self.settings['export'].get('operating_point')
+        return read_operating_point(path) if path and os.path.isfile(path) else None
 
     def _file_keys(self, *paths: Optional[str]) -> str:
         """Keys of the files' bytes, each file read once per labeler (not once per
@@ -283,6 +299,19 @@ class AutoLabeler:
             result.sequences = [n for n in good if n not in result.errors]
             result.report = write_run_outputs(self, seq_root, out_dir, result, keys)
         return result
+
+
+def _export_cfg(cfg) -> dict:
+    """The ``export`` section: ``operating_point`` (None, or the JSON file of per-class score
+    thresholds: read when it exists, chosen and written by a run with GT otherwise)."""
+    cfg = dict(cfg or {})
+    unknown = sorted(set(cfg) - {'operating_point'})
+    if unknown:
+        raise ValueError(f'export: unknown key(s) {unknown} (known: operating_point)')
+    op = cfg.get('operating_point')
+    if op is not None and not isinstance(op, str):
+        raise ValueError(f'export.operating_point: a file path or None, got {op!r}')
+    return cfg
 
 
 def _refiner_cfg(ref) -> Optional[dict]:

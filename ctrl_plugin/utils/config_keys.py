@@ -26,6 +26,7 @@ _MMENGINE_EXTRA = ('_base_', 'custom_imports', 'default_scope', 'model_wrapper_c
 PROJECT_KEYS = frozenset((
     # the auto-labeller (configs/autolabel/)
     'detector', 'tracker', 'proposals', 'track_data', 'refiner', 'postprocess', 'report',
+    'export',
     'models', 'fsd_checkpoint', 'score_fusion',
     # datasets, pipelines, geometry
     'backend_args', 'batch_size', 'class_names', 'data_range', 'data_root', 'dataset_type',

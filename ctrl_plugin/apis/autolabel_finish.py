@@ -111,9 +111,11 @@ def finish_job(job) -> dict:
         else:
             start = time.perf_counter()
             ts = apply_operating_point(ts or TrackSet.load(final), thresholds)
-            exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), provenance)
+            props = _proposals(out_dir, in_path, seq.name)
+            exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), provenance,
+                                         props)
             os.makedirs(os.path.dirname(samples), exist_ok=True)
-            exports.write_det3d_samples(samples, seq, ts, provenance)
+            exports.write_det3d_samples(samples, seq, ts, provenance, props)
             counts = counts_of(ts)
             write_key(samples, keys['export'], counts)
             out['export'] = (True, time.perf_counter() - start, counts)
@@ -122,6 +124,15 @@ def finish_job(job) -> dict:
             raise
         return dict(error=f'{type(err).__name__}: {err}')
     return out
+
+
+def _proposals(out_dir: str, refined: str, name: str) -> Optional[dict]:
+    """The proposal scores of a refined sequence (None: no refiner, the labels' scores are
+    the proposals')."""
+    path = os.path.join(out_dir, 'proposals', name + '.npz')
+    if os.path.abspath(refined) == os.path.abspath(path) or not os.path.isfile(path):
+        return None
+    return exports.proposal_scores(TrackSet.load(path))
 
 
 def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], keys, resume,
@@ -161,9 +172,10 @@ def choose_operating_point_here(labeler, seq_root: str, out_dir: str, seqs, fina
     prov = labeler.provenance()
     for seq, final in zip(seqs, finals):
         ts = apply_operating_point(final, point['thresholds'])
-        exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), prov)
+        props = _proposals(out_dir, refined_path(labeler, out_dir, seq.name), seq.name)
+        exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), prov, props)
         samples = os.path.join(out_dir, 'det3d_samples', seq.name + '.pkl')
-        exports.write_det3d_samples(samples, seq, ts, prov)
+        exports.write_det3d_samples(samples, seq, ts, prov, props)
         write_key(samples, labeler.stage_keys(os.path.join(seq_root, seq.name))['export'],
                   counts_of(ts))
     return point
@@ -188,7 +200,9 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     if point is not None:  # the full, unthresholded set beside it
         every = []
         for s, f in zip(seqs, finals):
-            every += exports.label_infos(*exports.label_sequence(s, f, provenance=prov))
+            props = _proposals(out_dir, refined_path(labeler, out_dir, s.name), s.name)
+            every += exports.label_infos(*exports.label_sequence(s, f, provenance=prov,
+                                                                 proposals=props))
         exports.write_infos_pkl(os.path.join(out_dir, 'infos_all.pkl'), every, classes, prov)
     if seqs:
         exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs,

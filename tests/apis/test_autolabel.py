@@ -60,11 +60,21 @@ def test_autolabel_writes_labels_exports_and_report(tiny_root, smoke_checkpoint,
         labels.load_points(0)  # points referenced, not copied
         info = pickle.load(open(out / 'labels' / name / 'sequence.pkl', 'rb'))
         inst = [i for f in info['data_list'] for i in f['instances']]
-        assert {'bbox_3d', 'bbox_label_3d', 'track_id', 'score', 'source',
+        assert {'bbox_3d', 'bbox_label_3d', 'track_id', 'score', 'proposal_score', 'source',
                 'num_lidar_pts'} <= set(inst[0])
+        # the refiner's input score of the same track and frame, beside the refined one
+        props = {(t.track_id, int(f)): s for t in TrackSet.load(out / 'proposals' /
+                                                                f'{name}.npz')
+                 for f, s in zip(t.frame_idx, t.scores)}
+        frame_of = [k for k, f in enumerate(info['data_list']) for _ in f['instances']]
+        assert all(abs(i['proposal_score'] - props[(i['track_id'], k)]) < 1e-9
+                   for i, k in zip(inst, frame_of))
+        assert any(abs(i['proposal_score'] - i['score']) > 1e-6 for i in inst)
         samples = pickle.load(open(out / 'det3d_samples' / f'{name}.pkl', 'rb'))
         assert len(samples) == len(seq)
         assert samples[0].pred_instances_3d.bboxes_3d.tensor.shape[1] == 7
+        assert len(samples[0].pred_instances_3d.proposal_scores) == len(
+            samples[0].pred_instances_3d.scores_3d)
     infos = pickle.load(open(out / 'infos.pkl', 'rb'))
     assert len(infos['data_list']) == 24
     npz = np.load(out / 'waymo_pred.npz')

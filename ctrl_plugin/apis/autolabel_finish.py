@@ -205,8 +205,10 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
                                                                  proposals=props))
         exports.write_infos_pkl(os.path.join(out_dir, 'infos_all.pkl'), every, classes, prov)
     if seqs:
-        exports.write_waymo_npz(os.path.join(out_dir, 'waymo_pred.npz'), seqs,
-                                [apply_operating_point(f, thresholds) for f in finals], prov)
+        exports.write_waymo_npz(
+            os.path.join(out_dir, 'waymo_pred.npz'), seqs,
+            [apply_operating_point(f, thresholds) for f in finals], prov,
+            [_proposals(out_dir, refined_path(labeler, out_dir, s.name), s.name) for s in seqs])
     with atomic_write(os.path.join(out_dir, 'errors.json'), 'w') as fh:
         json.dump(result.errors, fh, indent=1)
     with atomic_write(os.path.join(out_dir, 'manifest.json'), 'w') as fh:

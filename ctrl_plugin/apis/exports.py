@@ -128,10 +128,22 @@ def write_det3d_samples(path: str, seq: Sequence, trackset: TrackSet,
 
 
 def write_waymo_npz(path: str, sequences: List[Sequence], tracksets: List[TrackSet],
-                    provenance: Optional[dict] = None) -> str:
+                    provenance: Optional[dict] = None,
+                    proposals: Optional[List[Optional[Dict[tuple, float]]]] = None) -> str:
     """The Waymo-style interchange npz of all tracks (``tools/evaluate.py --dump-npz``
-    layout; the ``provenance`` as its JSON ``meta`` member)."""
+    layout; the ``provenance`` as its JSON ``meta`` member, the refiner's input scores as
+    ``proposal_score``: one :func:`proposal_scores` lookup per trackset, None: the scores)."""
     from ..evaluation.functional import trackset_eval_set
     from ..evaluation.functional.export import export_npz
+    from ..structures import Track
     meta = None if provenance is None else dict(provenance=provenance)
-    return export_npz(trackset_eval_set(sequences, tracksets), path, meta)
+    main = trackset_eval_set(sequences, tracksets)
+    lookups = proposals or [None] * len(tracksets)
+    # the same tracks with the proposal scores: the same boxes in the same order
+    alt = [TrackSet(ts.sequence_name, [Track(
+        t.track_id, t.label, t.frame_idx, t.boxes_world,
+        t.scores if lut is None else [lut.get((t.track_id, int(f)), s)
+                                      for f, s in zip(t.frame_idx, t.scores)], t.source)
+        for t in ts], ts.num_frames) for ts, lut in zip(tracksets, lookups)]
+    columns = dict(proposal_score=trackset_eval_set(sequences, alt).scores)
+    return export_npz(main, path, meta, columns)

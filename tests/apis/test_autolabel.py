@@ -80,6 +80,8 @@ def test_autolabel_writes_labels_exports_and_report(tiny_root, smoke_checkpoint,
     npz = np.load(out / 'waymo_pred.npz')
     assert len(npz['box']) == sum(len(t) for n in names
                                   for t in TrackSet.load(out / 'final' / f'{n}.npz'))
+    assert npz['proposal_score'].shape == npz['score'].shape
+    assert not np.allclose(npz['proposal_score'], npz['score'])
     report = (out / 'report.md').read_text()
     assert '## Stages' in report and 'Quality against the GT' in report
     # labels from the simulated detector say so, in the report's headline and the metainfo

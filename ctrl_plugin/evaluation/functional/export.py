@@ -18,12 +18,19 @@ from .eval_set import EvalSet
 WAYMO_CLASS_IDS = np.array([1, 2, 4])  # Car, Pedestrian, Cyclist → Waymo type
 
 
-def export_npz(eval_set: EvalSet, path: str, meta: dict = None) -> str:
+def export_npz(eval_set: EvalSet, path: str, meta: dict = None, columns: dict = None) -> str:
     """Write ``eval_set`` to ``path`` (atomically) and return the path; ``meta`` (JSON-able,
-    e.g. the labels' provenance) is stored as the JSON string member ``meta``."""
+    e.g. the labels' provenance) is stored as the JSON string member ``meta``; ``columns``:
+    more per-box ``(K,)`` arrays in the set's box order (e.g. ``proposal_score``)."""
     import json
     keys = sorted(eval_set.frame_keys)
     extra = {} if meta is None else dict(meta=np.array(json.dumps(meta, sort_keys=True)))
+    for name, col in (columns or {}).items():
+        col = np.asarray(col)
+        if col.shape != (len(eval_set.scores),):
+            raise ValueError(f'export_npz: column {name!r} has shape {col.shape}, expected '
+                             f'({len(eval_set.scores)},)')
+        extra[name] = col
     with atomic_write(path, 'wb') as fh:
         write_npz(fh, **extra, frame_id=eval_set.frame_id, sequence_id=eval_set.sequence_id,
                   box=lidar_to_waymo(eval_set.boxes), cls=WAYMO_CLASS_IDS[eval_set.labels],

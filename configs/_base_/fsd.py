@@ -91,7 +91,7 @@ lr = 3e-3
 optim_wrapper = dict(type='OptimWrapper', optimizer=dict(type='AdamW', lr=lr, weight_decay=0.05),
                      paramwise_cfg=dict(custom_keys={'norm': dict(decay_mult=0.0)}),
                      clip_grad=dict(max_norm=10, norm_type=2))
-param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
+param_scheduler = [dict(type='SafeOneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(type='EpochBasedTrainLoop', max_epochs=max_epochs, val_interval=max_epochs)

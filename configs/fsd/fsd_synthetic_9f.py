@@ -72,7 +72,7 @@ val_dataloader = dict(num_workers=1, dataset=dict(data_root=val_root, pipeline=t
 # testing (tools/test.py, then tracking by the hook of the base config) on every frame
 test_dataloader = dict(num_workers=1, dataset=dict(data_root=val_root, pipeline=test_pipeline,
                                                    frame_interval=1))
-param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
+param_scheduler = [dict(type='SafeOneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)

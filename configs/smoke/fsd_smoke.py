@@ -53,7 +53,7 @@ train_dataloader = dict(batch_size=2, num_workers=0, persistent_workers=False,
 val_dataloader = dict(num_workers=0, persistent_workers=False,
                       dataset=dict(pipeline=test_pipeline, neighbour_offsets=neighbour_offsets))
 test_dataloader = val_dataloader
-param_scheduler = [dict(type='OneCycleLR', eta_max=1e-3, pct_start=0.1, div_factor=100.0,
+param_scheduler = [dict(type='SafeOneCycleLR', eta_max=1e-3, pct_start=0.1, div_factor=100.0,
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)

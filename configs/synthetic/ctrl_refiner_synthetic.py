@@ -47,7 +47,7 @@ train_dataloader = dict(batch_size=8, num_workers=1,
 val_dataloader = dict(batch_size=16, dataset=dict(pipeline=test_pipeline))
 test_dataloader = val_dataloader
 optim_wrapper = dict(optimizer=dict(lr=lr))
-param_scheduler = [dict(type='OneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
+param_scheduler = [dict(type='SafeOneCycleLR', eta_max=lr, pct_start=0.1, div_factor=100.0,
                         final_div_factor=1000.0, by_epoch=True, begin=0, end=max_epochs,
                         convert_to_iter_based=True)]
 train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)

@@ -376,3 +376,30 @@ def test_run_cli_keeps_the_traceback_of_unexpected_errors(capsys, monkeypatch):
         run_cli(lambda argv: load_tool('evaluate').main(argv), ['--bogus'])
     assert exit_info.value.code == 2
     assert run_cli(lambda argv: 0, []) == 0 and run_cli(lambda argv: 1, []) == 1
+
+
+# ---- a schedule of exactly 1 / pct_start steps ---------------------------------------------
+def _one_cycle_lrs(cfg, total):
+    from mmdet3d.registry import PARAM_SCHEDULERS
+    opt = torch.optim.AdamW([torch.nn.Parameter(torch.zeros(1))], lr=1e-3)
+    sched = PARAM_SCHEDULERS.build(dict(cfg, optimizer=opt, total_steps=total))
+    out = [opt.param_groups[0]['lr']]
+    for _ in range(total - 1):
+        opt.step()
+        sched.step()
+        out.append(opt.param_groups[0]['lr'])
+    return out
+
+
+def test_one_cycle_schedule_of_ten_steps_does_not_divide_by_zero():
+    """mmengine's OneCycleLR divides by zero when its warm-up phase has no steps (10 steps
+    at pct_start 0.1: a small data set); SafeOneCycleLR (every config's) runs, and equals
+    mmengine's wherever mmengine runs."""
+    cfg = dict(eta_max=1e-3, pct_start=0.1, div_factor=100.0, final_div_factor=1000.0)
+    with pytest.raises(ZeroDivisionError):
+        _one_cycle_lrs(dict(cfg, type='OneCycleLR'), 10)
+    lrs = _one_cycle_lrs(dict(cfg, type='SafeOneCycleLR'), 10)
+    assert lrs[0] == pytest.approx(1e-5) and max(lrs) <= 1e-3 and lrs[-1] < 1e-6
+    for total in (7, 11, 100):
+        assert _one_cycle_lrs(dict(cfg, type='SafeOneCycleLR'), total) == _one_cycle_lrs(
+            dict(cfg, type='OneCycleLR'), total)

@@ -12,7 +12,7 @@ from typing import Dict, List, Optional
 import mmengine
 
 from ..data import read_sequence
-from ..structures import TrackSet
+from ..structures import DEFAULT_CLASSES, TrackSet
 from ..utils.io import atomic_write
 from . import autolabel_stages as stages
 from . import exports
@@ -194,7 +194,7 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     for s in seqs:
         infos += mmengine.load(os.path.join(out_dir, 'labels', s.name, 'sequence.pkl'))[
             'data_list']
-    classes = seqs[0].classes if seqs else ('Car', 'Pedestrian', 'Cyclist')
+    classes = seqs[0].classes if seqs else DEFAULT_CLASSES
     prov = labeler.provenance()
     exports.write_infos_pkl(os.path.join(out_dir, 'infos.pkl'), infos, classes, prov)
     if point is not None:  # the full, unthresholded set beside it

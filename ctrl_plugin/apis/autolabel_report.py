@@ -18,7 +18,7 @@ from typing import List
 
 import numpy as np
 
-from ..structures import Sequence, SequenceDetections, TrackSet
+from ..structures import DEFAULT_CLASSES, Sequence, SequenceDetections, TrackSet
 
 STAGE_FILES = (('base detections', 'detections'), ('tracks', 'tracks'),
                ('proposals', 'proposals'), ('refined', 'refined'), ('labels (final)', 'final'))
@@ -73,7 +73,7 @@ def _quality_table(seqs: List[Sequence], out_dir: str, proposals: dict) -> tuple
             for name, fn in _baselines(proposals):
                 base = trackset_eval_set(seqs, [fn(ts) for ts in sets])
                 reports.append((name, evaluate_all(gt, base, with_mot=True), base))
-    for c in ('Car', 'Pedestrian', 'Cyclist'):
+    for c in DEFAULT_CLASSES:
         for title, rep, _ in reports:
             ins = rep.inspection.get(c)
             if ins is None:
@@ -100,7 +100,7 @@ def error_table(gt, reports: list) -> str:
     lines = ['error decomposition: rms of the matched boxes\' errors (m; size relative; yaw '
              'rad, after folding π flips), matched by BEV centre distance', head,
              '-' * len(head)]
-    for c in ('Car', 'Pedestrian', 'Cyclist'):
+    for c in DEFAULT_CLASSES:
         for title, rep, st in stats:
             ins = rep.inspection.get(c)
             if c not in st or ins is None:
@@ -131,7 +131,7 @@ def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int
             path = os.path.join(out_dir, 'report', f'{seq.name}_{f:04d}_{tag}.png')
             plot_bev(path, pts, gt.bboxes_3d if gt is not None else None,
                      seq.gt_labels(int(f)) if gt is not None else None,
-                     ('Car', 'Pedestrian', 'Cyclist'), title=f'{seq.name} frame {f}: {tag}',
+                     DEFAULT_CLASSES, title=f'{seq.name} frame {f}: {tag}',
                      pred_boxes=boxes, pred_ids=None if ft is None else ft.track_ids)
             blocks.append(('img', path, f'{seq.name}, frame {f}, {tag} (dashed: tracks '
                            'coloured by id; solid: GT when present; ego frame, metres)'))

@@ -19,12 +19,12 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..structures import Sequence, TrackSet
+from ..structures import DEFAULT_CLASSES, Sequence, TrackSet
 from ..utils.io import atomic_write
 
 
 def choose_operating_point(sequences: List[Sequence], tracksets: List[TrackSet],
-                           chosen_on: dict, classes=('Car', 'Pedestrian', 'Cyclist')) -> dict:
+                           chosen_on: dict, classes=DEFAULT_CLASSES) -> dict:
     """Per class, the cutoff of best MOTA of ``tracksets`` (world frame) against the GT of
     ``sequences`` (every frame labelled); classes without GT get no threshold (0)."""
     from ..evaluation.functional import evaluate_mot, gt_eval_set, trackset_eval_set
@@ -62,7 +62,7 @@ def read_operating_point(path: str) -> dict:
 
 
 def apply_operating_point(trackset: TrackSet, thresholds: Optional[Dict[str, float]],
-                          classes=('Car', 'Pedestrian', 'Cyclist')) -> TrackSet:
+                          classes=DEFAULT_CLASSES) -> TrackSet:
     """``trackset`` without the boxes scored below their class's threshold (tracks left with
     no box are dropped); ``thresholds`` None: unchanged."""
     if not thresholds:

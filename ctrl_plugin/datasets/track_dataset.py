@@ -25,9 +25,10 @@ from mmdet3d.registry import DATASETS
 from mmengine.dataset import BaseDataset
 from mmengine.registry import DefaultScope
 
+from ..structures import DEFAULT_CLASSES
 from ..trackdata import TrackDatabase, read_manifest
 
-CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+CLASSES = DEFAULT_CLASSES
 
 
 @DATASETS.register_module()

@@ -5,12 +5,12 @@ from typing import Sequence as Seq
 import numpy as np
 from mmdet3d.registry import TASK_UTILS
 
-from ..structures import Sequence, Track, TrackSet
+from ..structures import DEFAULT_CLASSES, Sequence, Track, TrackSet
 from .box_points import crop_track_points
 from .gt_base_boxes import BaseBox
 from .tco import TCOResult, TCOSettings, optimize_track_coherence
 
-CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+CLASSES = DEFAULT_CLASSES
 
 
 class TCOOutput(NamedTuple):

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..utils.io import atomic_write, read_npz, write_npz
 from ._checks import as_array, as_labels, check_boxes, check_finite, check_length
+from .sequence import DEFAULT_CLASSES
 
 
 @dataclass
@@ -73,7 +74,7 @@ class SequenceDetections:
             where = f'detections {self.sequence_name!r}: timestamps'
             self.timestamps = check_finite(check_length(
                 as_array(self.timestamps, np.float64, where, 1), len(self.frames), where), where)
-        classes = self.metainfo.get('classes', ('Car', 'Pedestrian', 'Cyclist'))
+        classes = self.metainfo.get('classes', DEFAULT_CLASSES)
         for i, f in enumerate(self.frames):
             if len(f) and f.labels.max() >= len(classes):
                 raise ValueError(f'detections {self.sequence_name!r}: frame {i}: label '

@@ -26,7 +26,7 @@ from typing import Dict, Iterator, List, Optional
 import numpy as np
 
 from ...geometry import count_points_in_boxes, world_to_ego_boxes
-from ...structures import GTInstances
+from ...structures import DEFAULT_CLASSES, GTInstances
 from ..sequence_format import (
     INFO_FILE,
     FrameData,
@@ -39,7 +39,7 @@ from .lidar import LidarConfig, scan
 from .world import World, WorldConfig
 
 POINT_COLUMNS = ['x', 'y', 'z', 'intensity', 'ring']
-CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+CLASSES = DEFAULT_CLASSES
 
 
 @dataclass

@@ -45,10 +45,11 @@ from typing import Sequence as Seq
 import numpy as np
 
 from ...geometry import iou_parts, wrap_yaw
+from ...structures import DEFAULT_CLASSES
 from .eval_set import EvalSet
 from .matching import cutoff_count, match_all_cutoffs
 
-CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+CLASSES = DEFAULT_CLASSES
 DEFAULT_IOU = {'Car': 0.7, 'Pedestrian': 0.5, 'Cyclist': 0.5}
 STRICT_IOU = {'Car': 0.8, 'Pedestrian': 0.6, 'Cyclist': 0.6}
 DEFAULT_CUTOFFS = np.round(np.linspace(0.0, 1.0, 101), 2)

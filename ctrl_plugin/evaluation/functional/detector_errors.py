@@ -34,6 +34,7 @@ import numpy as np
 from scipy.stats import rankdata, spearmanr
 
 from ...geometry import wrap_yaw
+from ...structures import DEFAULT_CLASSES
 
 #: matching gate of each class, BEV centre distance (m)
 GATES = {'Car': 2.0, 'Pedestrian': 1.0, 'Cyclist': 1.5}
@@ -270,7 +271,7 @@ def detector_error_stats(frames: Sequence[Mapping], classes: Sequence[str],
             for name, p in parts.items()}
 
 
-def error_decomposition(gt, pred, classes: Sequence[str] = ('Car', 'Pedestrian', 'Cyclist'),
+def error_decomposition(gt, pred, classes: Sequence[str] = DEFAULT_CLASSES,
                         gates: Optional[Mapping[str, float]] = None
                         ) -> Dict[str, ClassErrorStats]:
     """The errors of a stage's boxes per class, over **all** matched boxes (no track-length

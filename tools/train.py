@@ -67,7 +67,8 @@ def check_start(runner: Runner, cfg: Config, allow_partial: bool) -> None:
     if path is None:
         return
     check_checkpoint_file(path, what)
-    state = torch.load(path, map_location='cpu', weights_only=False)
+    # memory-mapped: only the tensor headers are read for the comparison, not the weights
+    state = torch.load(path, map_location='cpu', weights_only=False, mmap=True)
     diff = state_mismatch(state, runner.model)
     if diff and (cfg.get('resume') or not allow_partial):
         hint = '' if cfg.get('resume') else ' (--allow-partial-load to start from it anyway)'

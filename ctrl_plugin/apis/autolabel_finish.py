@@ -152,7 +152,7 @@ def finish_sequences(labeler, seq_root: str, out_dir: str, names: List[str], key
 
 
 def choose_operating_point_here(labeler, seq_root: str, out_dir: str, seqs, finals,
-                                keys) -> Optional[dict]:
+                                props) -> Optional[dict]:
     """The run's operating point: the stored one; or, when ``export.operating_point`` names
     a file that does not exist yet and every sequence has GT, the best-MOTA cutoffs of these
     labels, written there — then this run's per-sequence exports are redone with it."""
@@ -170,12 +170,11 @@ def choose_operating_point_here(labeler, seq_root: str, out_dir: str, seqs, fina
           f'{point["thresholds"]} -> {path}')
     labeler.__dict__.pop('_file_key_cache', None)  # the operating point file is new
     prov = labeler.provenance()
-    for seq, final in zip(seqs, finals):
+    for seq, final, lookup in zip(seqs, finals, props):
         ts = apply_operating_point(final, point['thresholds'])
-        props = _proposals(out_dir, refined_path(labeler, out_dir, seq.name), seq.name)
-        exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), prov, props)
+        exports.write_label_sequence(seq, ts, os.path.join(out_dir, 'labels'), prov, lookup)
         samples = os.path.join(out_dir, 'det3d_samples', seq.name + '.pkl')
-        exports.write_det3d_samples(samples, seq, ts, prov, props)
+        exports.write_det3d_samples(samples, seq, ts, prov, lookup)
         write_key(samples, labeler.stage_keys(os.path.join(seq_root, seq.name))['export'],
                   counts_of(ts))
     return point
@@ -188,7 +187,8 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     start = time.perf_counter()
     seqs = [read_sequence(os.path.join(seq_root, n)) for n in result.sequences]
     finals = [TrackSet.load(os.path.join(out_dir, 'final', s.name + '.npz')) for s in seqs]
-    point = choose_operating_point_here(labeler, seq_root, out_dir, seqs, finals, keys)
+    props = [_proposals(out_dir, refined_path(labeler, out_dir, s.name), s.name) for s in seqs]
+    point = choose_operating_point_here(labeler, seq_root, out_dir, seqs, finals, props)
     thresholds = None if point is None else point['thresholds']
     infos = []
     for s in seqs:
@@ -199,16 +199,14 @@ def write_run_outputs(labeler, seq_root: str, out_dir: str, result, keys) -> str
     exports.write_infos_pkl(os.path.join(out_dir, 'infos.pkl'), infos, classes, prov)
     if point is not None:  # the full, unthresholded set beside it
         every = []
-        for s, f in zip(seqs, finals):
-            props = _proposals(out_dir, refined_path(labeler, out_dir, s.name), s.name)
+        for s, f, p in zip(seqs, finals, props):
             every += exports.label_infos(*exports.label_sequence(s, f, provenance=prov,
-                                                                 proposals=props))
+                                                                 proposals=p))
         exports.write_infos_pkl(os.path.join(out_dir, 'infos_all.pkl'), every, classes, prov)
     if seqs:
         exports.write_waymo_npz(
             os.path.join(out_dir, 'waymo_pred.npz'), seqs,
-            [apply_operating_point(f, thresholds) for f in finals], prov,
-            [_proposals(out_dir, refined_path(labeler, out_dir, s.name), s.name) for s in seqs])
+            [apply_operating_point(f, thresholds) for f in finals], prov, props)
     with atomic_write(os.path.join(out_dir, 'errors.json'), 'w') as fh:
         json.dump(result.errors, fh, indent=1)
     with atomic_write(os.path.join(out_dir, 'manifest.json'), 'w') as fh:

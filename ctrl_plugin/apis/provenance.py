@@ -12,6 +12,7 @@ sequences' metainfo, ``infos.pkl``, ``det3d_samples``, ``waymo_pred.npz``) and i
 * ``proposals`` and ``refiner``: settings, content keys of the model files, and what each
   model was trained on (its ``<file>.trained_on.json`` when the auto-labeller trained it).
 """
+import functools
 import json
 import os
 import subprocess
@@ -22,9 +23,8 @@ FROM_GT = ('labels made from detections simulated from the GT (the simulated det
            'not a detector\'s output')
 
 
-def project_version() -> dict:
-    """``dict(package, version, git_commit)``; the commit of the checkout the package was
-    imported from (None when it is not a git checkout or git is unavailable)."""
+@functools.lru_cache(maxsize=1)
+def _project_version() -> tuple:
     import ctrl_plugin
     root = os.path.dirname(os.path.dirname(os.path.abspath(ctrl_plugin.__file__)))
     commit = None
@@ -35,7 +35,15 @@ def project_version() -> dict:
             commit = out.stdout.strip() or None if out.returncode == 0 else None
         except (OSError, subprocess.SubprocessError):
             commit = None
-    return dict(package='ctrl_plugin', version=ctrl_plugin.__version__, git_commit=commit)
+    return ctrl_plugin.__version__, commit
+
+
+def project_version() -> dict:
+    """``dict(package, version, git_commit)``; the commit of the checkout the package was
+    imported from (None when it is not a git checkout or git is unavailable); git runs once
+    per process."""
+    version, commit = _project_version()
+    return dict(package='ctrl_plugin', version=version, git_commit=commit)
 
 
 def trained_on(path: Optional[str]) -> Optional[dict]:

@@ -11,6 +11,7 @@ nearest known key. Pure file reading (``ast``): no config is executed here.
 """
 import ast
 import difflib
+import functools
 import inspect
 import os
 import warnings
@@ -60,16 +61,22 @@ def mmengine_keys() -> Set[str]:
     return params | set(_MMENGINE_EXTRA)
 
 
-def declared_keys(path: str) -> List[str]:
-    """Names assigned at the top level of the config file ``path`` (its own, not its bases),
-    in file order; ``[]`` when the file cannot be parsed (mmengine reports that itself)."""
+@functools.lru_cache(maxsize=256)
+def _top_level(path: str) -> tuple:
+    """The top-level statements of the config file ``path`` (parsed once per process; empty
+    when the file cannot be read or parsed: mmengine reports that itself)."""
     try:
         with open(path, encoding='utf-8') as fh:
-            tree = ast.parse(fh.read(), filename=path)
+            return tuple(ast.parse(fh.read(), filename=path).body)
     except (OSError, SyntaxError, ValueError):
-        return []
+        return ()
+
+
+def declared_keys(path: str) -> List[str]:
+    """Names assigned at the top level of the config file ``path`` (its own, not its bases),
+    in file order; ``[]`` when the file cannot be parsed."""
     names = []
-    for node in tree.body:
+    for node in _top_level(path):
         targets = node.targets if isinstance(node, ast.Assign) else [node.target] if \
             isinstance(node, (ast.AnnAssign, ast.AugAssign)) else []
         for target in targets:
@@ -82,13 +89,8 @@ def declared_keys(path: str) -> List[str]:
 def _base_files(path: str) -> List[str]:
     """The ``_base_`` files of ``path`` as paths (``mmdet3d::dir/file.py`` resolved in the
     installed package's configs; other scopes and unresolvable entries are skipped)."""
-    try:
-        with open(path, encoding='utf-8') as fh:
-            tree = ast.parse(fh.read(), filename=path)
-    except (OSError, SyntaxError, ValueError):
-        return []
     bases: List[str] = []
-    for node in tree.body:
+    for node in _top_level(path):
         if (isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == '_base_'
                                                  for t in node.targets)):
             try:

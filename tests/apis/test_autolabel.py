@@ -200,7 +200,9 @@ def _register_centroid_detector():
             return batch_data_samples
 
 
-def test_any_mmdet3d_detector_through_the_test_loop(tiny_root, tmp_path):
+def centroid_detector(tmp_path) -> dict:
+    """``detector=dict(type='mmdet3d', …)`` of the stand-in detector: its config (the
+    sequence-frame dataset base) and a checkpoint, written under ``tmp_path``."""
     import torch
     _register_centroid_detector()
     base = REPO / 'configs' / '_base_' / 'datasets' / 'sequence_frames_3class.py'
@@ -214,8 +216,12 @@ def test_any_mmdet3d_detector_through_the_test_loop(tiny_root, tmp_path):
         "env_cfg = dict(dist_cfg=dict(backend='gloo'))\n")
     ckpt = tmp_path / 'centroid.pth'
     torch.save(dict(state_dict=dict(offset=torch.zeros(2)), meta={}), ckpt)
+    return dict(type='mmdet3d', config=str(det_cfg), checkpoint=str(ckpt))
+
+
+def test_any_mmdet3d_detector_through_the_test_loop(tiny_root, tmp_path):
     cfg = config(None)
-    cfg['detector'] = dict(type='mmdet3d', config=str(det_cfg), checkpoint=str(ckpt))
+    cfg['detector'] = centroid_detector(tmp_path)
     cfg['refiner'] = dict(config=None)
     cfg['postprocess'] = []
     out = tmp_path / 'out'

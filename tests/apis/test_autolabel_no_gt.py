@@ -11,7 +11,7 @@ import pytest
 from ctrl_plugin.apis import AutoLabeler
 from ctrl_plugin.data import FrameData, read_sequence, write_sequence
 from ctrl_plugin.structures import TrackSet
-from tests.apis.test_autolabel import _register_centroid_detector, config
+from tests.apis.test_autolabel import centroid_detector, config
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -26,23 +26,6 @@ def no_gt_root(tiny_root, tmp_path_factory):
                   for i, f in enumerate(seq.frames)]
         write_sequence(root, name, frames, seq.metainfo)
     return root
-
-
-def centroid_detector(tmp_path):
-    import torch
-    _register_centroid_detector()
-    base = REPO / 'configs' / '_base_' / 'datasets' / 'sequence_frames_3class.py'
-    det_cfg = tmp_path / 'centroid.py'
-    det_cfg.write_text(
-        f"_base_ = [{str(base)!r}]\n"
-        "model = dict(type='CentroidTestDetector', data_preprocessor=dict("
-        "type='Det3DDataPreprocessor'))\n"
-        "test_dataloader = dict(num_workers=0, persistent_workers=False)\n"
-        "test_cfg = dict(type='TestLoop')\n"
-        "env_cfg = dict(dist_cfg=dict(backend='gloo'))\n")
-    ckpt = tmp_path / 'centroid.pth'
-    torch.save(dict(state_dict=dict(offset=torch.zeros(2)), meta={}), ckpt)
-    return dict(type='mmdet3d', config=str(det_cfg), checkpoint=str(ckpt))
 
 
 def assert_same_labels(a_dir, b_dir, names):

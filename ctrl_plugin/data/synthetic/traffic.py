@@ -3,7 +3,7 @@
 Pure functions (numpy). Positions are **progress** along a lane (metres, increasing in the
 direction of travel) or world BEV boxes ``(x, y, z, l, w, h, yaw)`` with z 0.
 """
-from typing import List, NamedTuple, Optional, Tuple
+from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -12,6 +12,14 @@ from ...geometry import bev_iou
 #: car following: bumper-to-bumper gap kept at standstill (m), time gap (s), largest
 #: acceleration (m/s²); braking is not bounded (the gap rule brakes smoothly)
 FOLLOW_MIN_GAP, FOLLOW_TIME_GAP, FOLLOW_MAX_ACCEL = 2.0, 1.2, 2.5
+#: fast traffic: (min, max) lane speeds, m/s, of the overtaking and the oncoming lanes
+FAST_OVERTAKING = (20.0, 40.0)
+FAST_ONCOMING = (18.0, 26.0)
+#: fast traffic: centre distance of the cars of the ego's lane (ahead and behind it), m —
+#: more than the car-following gap at the ego's speed, so nobody brakes into the ego
+FAST_PLATOON_GAP = 25.0
+#: the sensor range the fast cars must pass through, m from the ego (along the road)
+_SENSOR_REACH = 75.0
 
 
 class Leader(NamedTuple):
@@ -101,3 +109,35 @@ def end_overlaps(agents: list, preferred: set) -> int:
             cars[k].active[f:] = False
             removed += 1
     return removed
+
+
+class FastLanes(NamedTuple):
+    """Plan of the fast-traffic lanes (road offsets ``d`` −1.75 the ego's, −5.25 overtaking,
+    +1.75 / +5.25 oncoming): ``speed`` ``{d: m/s}`` and ``spawn`` ``{d: (s_lo, s_hi)}``, the
+    arc-length range of the cars' start positions (the ego's lane is placed by its platoon
+    rule, ``(s, s)``)."""
+
+    speed: Dict[float, float]
+    spawn: Dict[float, Tuple[float, float]]
+
+
+def fast_lane_plan(rng: np.random.Generator, ego_start: float, ego_end: float, cruise: float,
+                   duration: float, slots: int) -> FastLanes:
+    """Speeds and start ranges of the fast lanes so that every lane's cars pass through the
+    sensor range (±75 m of the ego) during the whole log: the overtaking lane from behind, as
+    far as it closes in over ``duration`` s; the oncoming lanes from ahead, as far as they
+    travel. Every one of a lane's ``slots`` spans at least the car-following distance at its
+    speed plus a car length. ``ego_start`` / ``ego_end``: the ego's arc length (m) at the first
+    / last frame; ``cruise``: its speed, m/s."""
+    speed = {-1.75: cruise, -5.25: rng.uniform(*FAST_OVERTAKING),
+             1.75: rng.uniform(*FAST_ONCOMING), 5.25: rng.uniform(*FAST_ONCOMING)}
+    reach = _SENSOR_REACH
+    spawn = {-1.75: (ego_start, ego_start),
+             -5.25: (ego_start - (speed[-5.25] - cruise) * duration - reach, ego_start + reach),
+             1.75: (ego_start - reach, ego_end + speed[1.75] * duration + reach),
+             5.25: (ego_start - reach, ego_end + speed[5.25] * duration + reach)}
+    for d, (lo, hi) in spawn.items():
+        if d != -1.75:
+            need = FOLLOW_MIN_GAP + FOLLOW_TIME_GAP * speed[d] + 6.0
+            spawn[d] = (lo, max(hi, lo + slots * need))
+    return FastLanes(speed, spawn)

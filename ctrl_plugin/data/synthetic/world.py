@@ -26,21 +26,17 @@ import numpy as np
 
 from . import shapes
 from .traffic import (
-    FOLLOW_MIN_GAP,
-    FOLLOW_TIME_GAP,
+    FAST_ONCOMING,
+    FAST_OVERTAKING,
+    FAST_PLATOON_GAP,
     Leader,
     end_overlaps,
+    fast_lane_plan,
     follow_leader,
 )
 
 #: a turning car leaves the scene at this distance of its centre from the road centre (m)
 TURN_EXIT_OFFSET = 7.0
-#: fast traffic: (min, max) lane speeds, m/s, of the overtaking and the oncoming lanes
-FAST_OVERTAKING = (20.0, 40.0)
-FAST_ONCOMING = (18.0, 26.0)
-#: fast traffic: centre distance of the cars of the ego's lane (ahead and behind it), m —
-#: more than the car-following gap at the ego's speed, so nobody brakes into the ego
-FAST_PLATOON_GAP = 25.0
 #: fraction of the GT box (l and w, h) that an agent's mesh fills
 MESH_FILL = (0.94, 0.97)
 # (mean, std) of l, w, h per class, metres (Waymo-like)
@@ -288,7 +284,9 @@ class World:
         lane_speed = {d: rng.uniform(6.0, 14.0) for d in lanes}
         spawn = {d: (s_lo, s_hi) for d in lanes}  # range of the cars' start positions
         if c.fast_traffic:
-            lane_speed, spawn = self._fast_lanes(rng)
+            lane_speed, spawn = fast_lane_plan(
+                rng, self.ego_s[0], self.ego_s[-1], self.ego_cruise, c.num_frames * c.dt,
+                c.num_moving_cars // 4 + 1)
         lane_cars = {d: [] for d in lanes}  # car following: (agent, s, v, turning)
         for k in range(c.num_moving_cars):
             d = lanes[k % 4]
@@ -352,28 +350,6 @@ class World:
             reverse = side > 0
             s = s0 - v * t if reverse else s0 + v * t
             self._add(2, s, np.full(len(t), side * 7.6), reverse)
-
-    def _fast_lanes(self, rng: np.random.Generator) -> tuple:
-        """Fast traffic (see :class:`WorldConfig`): ``({d: lane speed}, {d: (s_lo, s_hi)})``
-        of the start positions, so that every lane's cars pass through the sensor range
-        (±75 m of the ego) during the whole log."""
-        duration = self.cfg.num_frames * self.cfg.dt
-        ego0, ego1, cruise = self.ego_s[0], self.ego_s[-1], self.ego_cruise
-        speed = {-1.75: cruise, -5.25: rng.uniform(*FAST_OVERTAKING),
-                 1.75: rng.uniform(*FAST_ONCOMING), 5.25: rng.uniform(*FAST_ONCOMING)}
-        spawn = {-1.75: (ego0, ego0),  # the ego's platoon (placed by its own rule)
-                 # overtaking: from behind, as far as it closes in over the log
-                 -5.25: (ego0 - (speed[-5.25] - cruise) * duration - 75.0, ego0 + 75.0),
-                 # oncoming (driving towards −s): from ahead, as far as it travels
-                 1.75: (ego0 - 75.0, ego1 + speed[1.75] * duration + 75.0),
-                 5.25: (ego0 - 75.0, ego1 + speed[5.25] * duration + 75.0)}
-        # every slot at least the car-following distance at the lane's speed (+ a car length)
-        slots = self.cfg.num_moving_cars // 4 + 1
-        for d, (lo, hi) in spawn.items():
-            if d != -1.75:
-                need = FOLLOW_MIN_GAP + FOLLOW_TIME_GAP * speed[d] + 6.0
-                spawn[d] = (lo, max(hi, lo + slots * need))
-        return speed, spawn
 
     def _make_fast_crossers(self, rng: np.random.Generator) -> None:
         """Cyclists crossing the road at right angles, fast (see :class:`WorldConfig`), each

@@ -23,6 +23,7 @@ SUITES = ('data/synthetic/bench/val,work_dirs/main/simulated/val/detections',
 
 
 def variants() -> dict:
+    """The tracker variants, by name: flat keyword options."""
     from ctrl_plugin.tracking import PAPER_SETTINGS, URBAN_SETTINGS
     return {'default': {}, 'paper': PAPER_SETTINGS, 'urban': URBAN_SETTINGS,
             'giou': dict(match_metric='giou', match_threshold=-0.5),
@@ -31,6 +32,7 @@ def variants() -> dict:
 
 
 def digests(suites, num_sequences: int) -> dict:
+    """``{'<gt root>:<variant>': sha256}``, printed as they come."""
     from ctrl_plugin.data import read_sequences
     from ctrl_plugin.structures import SequenceDetections
     from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
@@ -54,6 +56,7 @@ def digests(suites, num_sequences: int) -> dict:
 
 
 def main(argv=None) -> int:
+    """Print (and save or check) the digests; 1 when a checked digest differs."""
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--suite', action='append', help='GT_ROOT,DETECTIONS_DIR (repeatable)')
     p.add_argument('--sequences', type=int, default=2, help='sequences per suite')

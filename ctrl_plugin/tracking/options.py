@@ -104,6 +104,7 @@ class FillingOptions:
     fill_score_decay: float = 0.9
 
     def check(self, num_classes: int) -> 'FillingOptions':
+        """These options, or ``ValueError`` naming the field."""
         if self.fill_mode not in ('interpolate', 'predict'):
             raise ValueError(f"fill_mode must be 'interpolate' or 'predict', got "
                              f'{self.fill_mode!r}')
@@ -135,6 +136,7 @@ class ExtensionOptions:
     min_extend_observations: int = 1
 
     def check(self, num_classes: int) -> 'ExtensionOptions':
+        """These options, or ``ValueError`` naming the field."""
         if self.min_extend_observations < 1:
             raise ValueError('min_extend_observations must be >= 1, got '
                              f'{self.min_extend_observations}')

@@ -84,4 +84,4 @@ def test_bad_options_are_named():
     with pytest.raises(ValueError, match='min_hits'):
         BidirectionalImmortalTracker(min_hits=0)
     with pytest.raises(AttributeError):
-        BidirectionalImmortalTracker().no_such_option
+        _ = BidirectionalImmortalTracker().no_such_option

@@ -17,14 +17,11 @@ track_data = dict(extra_width=2.0, max_points=1024, seed=0)
 # refiner: an mmdet3d config + checkpoint (TrackRefiner), Track TTA on or off, optional
 # cfg_options for its config; config None: no refiner, the labels are the proposals
 refiner = dict(config=None, checkpoint=None, tta=False)
-# post-processing steps in order (TASK_UTILS): empty-box removal, TCO with the settings chosen
-# on bench val (configs/synthetic/ctrl_refiner_synthetic.py; the paper's ICP is point-to-point
-# with max_correspondence=2.0 and no reference gate)
+# post-processing steps in order (TASK_UTILS): empty-box removal, TCO with the 'sparse' preset
+# (ours, for sparse LiDAR shapes; 'paper' is exactly the paper's procedure)
 postprocess = [
     dict(type='EmptyBoxRemover', min_points=1),
-    dict(type='TrackCoherenceOptimizer', classes=['Car', 'Cyclist'], k=10, min_points=60,
-         height_margin=1.0, icp='generalized', max_correspondence=0.3, voxel_size=0.1,
-         reference_gate=True),
+    dict(type='TrackCoherenceOptimizer', preset='sparse'),
 ]
 # exports: operating_point None (every box), or a JSON file of per-class score thresholds:
 # read when it exists, chosen (best MOTA of the labels per class) and written by a run whose

@@ -88,10 +88,10 @@ tta_collate_fn = dict(type='collate_track_views')
 
 # Post-processing of refined tracks (tools/postprocess.py IN --seq-root SEQS --out OUT --config
 # THIS_CONFIG [--gt-base]), in order: remove boxes without LiDAR points, then TCO of vehicles
-# and cyclists (paper settings: k = 10 neighbours, frames with > 60 points, crop height + 1 m,
-# ICP correspondence 2 m).
+# and cyclists exactly as the paper describes it (preset 'paper': k = 10 neighbours, frames
+# with > 60 points, crop height + 1 m, point-to-point ICP with 2 m correspondences, no trust
+# region).
 postprocess = [
     dict(type='EmptyBoxRemover', min_points=1),
-    dict(type='TrackCoherenceOptimizer', classes=['Car', 'Cyclist'], k=10, min_points=60,
-         height_margin=1.0, max_correspondence=2.0),
+    dict(type='TrackCoherenceOptimizer', preset='paper'),
 ]

@@ -55,15 +55,11 @@ train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)
 tta_pipeline = [dict(type='TrackPointSample', max_points=max_points_per_track),
                 dict(type='TestTimeAug',
                      transforms=[{{_base_.tta_flips}}, [dict(type='PackTrackInputs')]])]
-# Post-processing (tools/postprocess.py ... --config THIS_CONFIG): TCO settings chosen on bench
-# val (sequence synth_01001, one GT box per track, README "Post-processing"): the paper's
-# point-to-point ICP with 2 m correspondences moved the already accurate refined boxes
-# (≈ 0.08 m centre error) by the registration's bias on sparse partial views (strict L1 AP
-# Car 75.0 -> 68.1); generalized ICP, 0.3 m correspondences, 0.1 m voxels and the reference
-# gate left the boxes at the level of the size alignment alone.
+# Post-processing (tools/postprocess.py ... --config THIS_CONFIG): empty-box removal, then TCO
+# with the 'sparse' preset (generalized ICP, 0.3 m correspondences, 0.1 m voxels, reference
+# gate; ctrl_plugin/postprocess/tco.py): the paper's point-to-point ICP with 2 m
+# correspondences moves accurate boxes by the registration's bias on sparse partial views.
 postprocess = [
     dict(type='EmptyBoxRemover', min_points=1),
-    dict(type='TrackCoherenceOptimizer', classes=['Car', 'Cyclist'], k=10, min_points=60,
-         height_margin=1.0, icp='generalized', max_correspondence=0.3, voxel_size=0.1,
-         reference_gate=True),
+    dict(type='TrackCoherenceOptimizer', preset='sparse'),
 ]

@@ -47,7 +47,13 @@ from .track_tta import circular_median
 
 @dataclass(frozen=True)
 class TCOSettings:
-    """Parameters of :func:`optimize_track_coherence` (paper values by default).
+    """Parameters of :func:`optimize_track_coherence`.
+
+    The defaults are **ours**: the paper's procedure plus a trust region (``max_translation``,
+    ``max_rotation``), the median anchor and the shape caps (``voxel_size``,
+    ``max_shape_points``), each marked "(ours)" below. ``TCOSettings.preset('paper')`` is
+    exactly the paper's procedure (:data:`TCO_PRESETS`): no trust region (``inf``), the base
+    box as the anchor, no down-sampling or cap, point-to-point ICP with 2 m correspondences.
 
     Attributes:
         k: forward (and so backward) neighbours of each frame in the pose graph (paper 10).
@@ -62,19 +68,21 @@ class TCOSettings:
         max_correspondence: ICP and optimisation correspondence distance, metres (paper 2).
         icp_iterations: ICP iterations per edge (at most).
         icp_tolerance: ICP stops when fitness and RMSE change by less than this (relative).
-        max_shape_points: shapes with more points (after the voxel down-sampling) are
+        max_shape_points: (ours) shapes with more points (after the voxel down-sampling) are
             subsampled to this many (uniformly, fixed seed) before registration (0: off).
-        voxel_size: voxel down-sampling of the shapes before registration, metres (0: off).
+        voxel_size: (ours) voxel down-sampling of the shapes before registration, metres
+            (0: off).
             Each voxel's points are averaged: fewer points and less sampling noise (on a
             100-frame test track, 0.3 m gave 0.04 m centre error in 0.8 s, no down-sampling
             0.045 m in 3.8 s).
         edge_prune_threshold: open3d's line-process threshold for loop-closure edges.
         align_sizes: step 2 (False keeps each box's own size).
-        max_translation: metres; an optimised pose that moves its box further is rejected
-            (ours, not the paper's: partial views seen from a passing sensor let the pose
-            graph drift as a whole, which the neighbours-only quality gate cannot see).
-        max_rotation: radians; the same bound for the heading change.
-        anchor: where the registered track is placed without a given base box: ``'base'``
+        max_translation: (ours) metres; an optimised pose that moves its box further is
+            rejected (partial views seen from a passing sensor let the pose graph drift as a
+            whole, which the neighbours-only quality gate cannot see); ``inf``: no bound.
+        max_rotation: (ours) radians; the same bound for the heading change (``inf``: none).
+        anchor: (ours: ``'median'``) where the registered track is placed without a given
+            base box: ``'base'``
             (the paper: the base frame's box) or ``'median'`` (ours, default: the median over
             the frames that pass the quality gate of where each frame's own box puts the
             object in the reference's coordinates — the box errors average out instead of
@@ -123,10 +131,47 @@ class TCOSettings:
         for name in ('height_margin', 'margin_below', 'xy_margin', 'max_translation',
                      'max_rotation', 'max_correspondence', 'voxel_size',
                      'icp_tolerance'):
-            v = getattr(self, name)
-            if not math.isfinite(v) or v < 0 or (name == 'max_correspondence' and v == 0):
-                raise ValueError(f'TCOSettings.{name}: must be finite and >= 0 (> 0 for '
-                                 f'max_correspondence), got {v}')
+            v = float(getattr(self, name))
+            bounded = name not in ('max_translation', 'max_rotation')  # inf: no trust region
+            if math.isnan(v) or (bounded and math.isinf(v)) or v < 0 or (
+                    name == 'max_correspondence' and v == 0):
+                raise ValueError(f'TCOSettings.{name}: must be >= 0 (> 0 for '
+                                 f'max_correspondence; finite except for max_translation and '
+                                 f'max_rotation), got {v}')
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> 'TCOSettings':
+        """The settings of a named preset (:data:`TCO_PRESETS`), some fields overridden."""
+        if name not in TCO_PRESETS:
+            raise ValueError(f'TCO preset {name!r}: expected one of {sorted(TCO_PRESETS)}')
+        unknown = sorted(set(overrides) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise TypeError(f'TCOSettings: unknown field(s) {unknown}; known: '
+                            f'{sorted(cls.__dataclass_fields__)}')
+        return cls(**dict(TCO_PRESETS[name], **overrides))
+
+    def to_json(self) -> dict:
+        """The fields as a JSON-ready dict (an infinite bound written as the string 'inf')."""
+        return {k: ('inf' if isinstance(v, float) and math.isinf(v) else v)
+                for k, v in self.__dict__.items()}
+
+
+#: named TCO settings: ``'paper'`` — exactly the paper's procedure (no trust region, the base
+#: box as anchor, no down-sampling or cap, point-to-point ICP, 2 m correspondences, crop grown
+#: 1 m in height, half below the bottom and half above the top: our reading of "expanded 1 m
+#: in height"); ``'ours'`` — the class defaults; ``'sparse'`` — ours with generalized ICP, 0.3 m
+#: correspondences, 0.1 m voxels and the reference gate (chosen on the synthetic bench's val
+#: split, where point-to-point ICP with 2 m correspondences moved accurate boxes by the
+#: registration's bias on sparse partial views)
+TCO_PRESETS = {
+    'paper': dict(k=10, min_points=60, height_margin=1.0, margin_below=0.5, xy_margin=0.0,
+                  max_correspondence=2.0, max_shape_points=0, voxel_size=0.0,
+                  max_translation=math.inf, max_rotation=math.inf, anchor='base',
+                  icp='point_to_point', reference_gate=False),
+    'ours': {},
+    'sparse': dict(icp='generalized', max_correspondence=0.3, voxel_size=0.1,
+                   reference_gate=True),
+}
 
 
 class TCOResult(NamedTuple):

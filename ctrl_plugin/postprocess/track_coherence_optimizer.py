@@ -28,55 +28,31 @@ class TrackCoherenceOptimizer:
     Args:
         classes: class names optimised (paper: vehicles and cyclists).
         class_names: names of the TrackSet's label indices.
-        k: pose-graph neighbours before/after each frame (paper 10).
-        min_points: frames need more than this many points (paper 60).
-        height_margin: metres added to box heights for cropping (paper 1).
-        margin_below: the part of it below the box bottom (0: all on top, see
-            :class:`~.tco.TCOSettings`).
-        xy_margin: metres added to box lengths and widths for cropping (paper 0).
-        max_correspondence: ICP correspondence distance, metres (paper 2).
-        icp_iterations: ICP iterations per edge (at most).
-        icp_tolerance: relative ICP convergence tolerance.
-        max_shape_points: subsample shapes to at most this many points (0: off).
-        voxel_size: voxel down-sampling of the shapes before registration, metres (0: off).
-        edge_prune_threshold: open3d loop-closure pruning threshold.
-        align_sizes: align every size of a track to its base box.
-        max_translation: metres, larger box corrections are rejected (ours).
-        max_rotation: radians, larger heading corrections are rejected (ours).
-        anchor: ``'median'`` (ours) or ``'base'`` (paper), see :class:`~.tco.TCOSettings`.
-        icp: ``'point_to_point'`` (paper), ``'point_to_plane'`` or ``'generalized'``.
-        reference_gate: also gate on the Chamfer distance to the reference shape (ours).
+        preset: the starting settings, a name of :data:`~.tco.TCO_PRESETS`: ``'ours'`` (the
+            default: the paper's procedure with a trust region, the median anchor and shape
+            caps), ``'paper'`` (exactly the paper's) or ``'sparse'`` (ours with generalized
+            ICP for sparse LiDAR shapes).
         crop_margin: metres added to length, width and height of the (largest) box when the
             points are first cropped, so a given base box that sits beside the track's box
             still gets all its points (the exact crop is done in box coordinates).
+        **settings: fields of :class:`~.tco.TCOSettings` that override the preset (units
+            there: ``k`` neighbours, ``min_points``, ``height_margin`` m, ``margin_below`` m,
+            ``xy_margin`` m, ``max_correspondence`` m, ``icp_iterations``, ``icp_tolerance``,
+            ``max_shape_points``, ``voxel_size`` m, ``edge_prune_threshold``,
+            ``align_sizes``, ``max_translation`` m, ``max_rotation`` rad, ``anchor``,
+            ``icp``, ``reference_gate``); an unknown name is an error naming it.
     """
 
     def __init__(self, *, classes: Seq[str] = ('Car', 'Cyclist'),
-                 class_names: Seq[str] = CLASSES, k: int = 10, min_points: int = 60,
-                 height_margin: float = 1.0, margin_below: float = 0.0,
-                 xy_margin: float = 0.0,
-                 max_correspondence: float = 2.0, icp_iterations: int = 30,
-                 icp_tolerance: float = 1e-4, max_shape_points: int = 512,
-                 voxel_size: float = 0.3,
-                 edge_prune_threshold: float = 0.25, align_sizes: bool = True,
-                 max_translation: float = 0.5, max_rotation: float = 0.15,
-                 anchor: str = 'median', icp: str = 'point_to_point',
-                 reference_gate: bool = False,
-                 crop_margin: float = 1.0) -> None:
+                 class_names: Seq[str] = CLASSES, preset: str = 'ours',
+                 crop_margin: float = 1.0, **settings) -> None:
         unknown = set(classes) - set(class_names)
         if unknown:
             raise ValueError(f'TrackCoherenceOptimizer: classes {sorted(unknown)} not in '
                              f'class_names {list(class_names)}')
         self.labels = {list(class_names).index(c) for c in classes}
-        self.settings = TCOSettings(k=k, min_points=min_points, height_margin=height_margin,
-                                    margin_below=margin_below, xy_margin=xy_margin,
-                                    max_correspondence=max_correspondence,
-                                    icp_iterations=icp_iterations, icp_tolerance=icp_tolerance,
-                                    max_shape_points=max_shape_points, voxel_size=voxel_size,
-                                    edge_prune_threshold=edge_prune_threshold,
-                                    align_sizes=align_sizes,
-                                    max_translation=max_translation, max_rotation=max_rotation,
-                                    anchor=anchor, icp=icp, reference_gate=reference_gate)
+        self.preset = preset
+        self.settings = TCOSettings.preset(preset, **settings)
         if not np.isfinite(crop_margin) or crop_margin < 0:
             raise ValueError(f'TrackCoherenceOptimizer: crop_margin must be >= 0, got '
                              f'{crop_margin}')
@@ -124,7 +100,7 @@ class TrackCoherenceOptimizer:
             results[t.track_id] = res
             tracks.append(Track(t.track_id, t.label, t.frame_idx, res.boxes, t.scores,
                                 t.source))
-        meta = dict(trackset.metainfo, tco=dict(self.settings.__dict__,
+        meta = dict(trackset.metainfo, tco=dict(self.settings.to_json(),
                                                 given_boxes=len(base_boxes)))
         return TCOOutput(TrackSet(trackset.sequence_name, tracks, trackset.num_frames, meta),
                          results)

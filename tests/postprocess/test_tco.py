@@ -198,3 +198,37 @@ def test_shape_picture_before_after_and_gt(tmp_path):
                       str(tmp_path / 'before'), '--after', str(tmp_path / 'after'), '--out',
                       str(png), '--tracks', '1']) == 0
     assert png.stat().st_size > 10000
+
+
+def test_paper_preset_is_the_papers_procedure_and_accepts_inf():
+    from ctrl_plugin.postprocess.tco import TCO_PRESETS
+    paper = TCOSettings.preset('paper')
+    assert math.isinf(paper.max_translation) and math.isinf(paper.max_rotation)
+    assert paper.anchor == 'base' and paper.icp == 'point_to_point'
+    assert paper.voxel_size == 0 and paper.max_shape_points == 0 and not paper.reference_gate
+    assert (paper.k, paper.min_points, paper.max_correspondence) == (10, 60, 2.0)
+    assert TCOSettings.preset('ours') == TCOSettings()
+    assert TCOSettings.preset('sparse', k=4).k == 4 and set(TCO_PRESETS) == {
+        'paper', 'ours', 'sparse'}
+    assert paper.to_json()['max_translation'] == 'inf'
+    with pytest.raises(ValueError, match='nan'):
+        TCOSettings(max_translation=float('nan'))
+    with pytest.raises(ValueError, match='voxel_size'):
+        TCOSettings(voxel_size=math.inf)
+    with pytest.raises(ValueError, match='preset'):
+        TCOSettings.preset('papr')
+    with pytest.raises(TypeError, match='kk'):
+        TCOSettings.preset('paper', kk=3)
+    # the paper's procedure runs end to end: with no trust region every gated pose is kept
+    truth, noisy = true_and_noisy_boxes(30)
+    shapes = [to_box_frame(place(car_shape(seed=i), truth[i]), noisy[i]) for i in range(30)]
+    res = optimize_track_coherence(noisy, shapes, base_row=0, base_box=truth[0],
+                                   settings=paper)
+    assert res.used.all() and np.isfinite(res.boxes).all()
+
+
+def test_optimizer_built_from_a_preset_through_the_registry():
+    step = TASK_UTILS.build(dict(type='TrackCoherenceOptimizer', preset='paper', k=5))
+    assert step.settings == TCOSettings.preset('paper', k=5)
+    with pytest.raises(TypeError, match='icp_mode'):
+        TASK_UTILS.build(dict(type='TrackCoherenceOptimizer', icp_mode='x'))

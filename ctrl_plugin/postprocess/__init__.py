@@ -1,5 +1,6 @@
 """Post-processing of tracks: the points-free baselines (temporal smoothing, rescoring), and
-the paper's post-processing (§3.4): empty-box removal, Track TTA's merge, TCO."""
+the paper's post-processing (§3.4): empty-box removal, TCO (Track TTA's views are in
+:mod:`ctrl_plugin.geometry.tta_views`, their merge in :mod:`ctrl_plugin.models.tta`)."""
 from .box_points import EmptyRemoval, TrackCrops, crop_track_points, remove_empty_boxes
 from .empty_box_remover import EmptyBoxRemover
 from .gt_base_boxes import BaseBox, gt_base_boxes
@@ -15,26 +16,10 @@ from .track_rescoring import (
     track_features,
     track_labels,
 )
-from .track_tta import (
-    MergedBoxes,
-    TTAView,
-    apply_view_boxes,
-    apply_view_points,
-    circular_median,
-    combined_views,
-    double_flip_views,
-    invert_view_boxes,
-    invert_view_chain,
-    merge_views,
-    rotation_views,
-)
 
 __all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'CrossFit',
            'crossfit_rescore', 'track_features',
            'track_labels', 'observed_gt_iou', 'EmptyRemoval', 'TrackCrops',
            'crop_track_points', 'remove_empty_boxes', 'EmptyBoxRemover', 'BaseBox',
            'gt_base_boxes', 'TCOResult', 'TCOSettings', 'chamfer', 'optimize_track_coherence',
-           'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer', 'MergedBoxes', 'TTAView',
-           'apply_view_boxes', 'apply_view_points', 'circular_median', 'combined_views',
-           'double_flip_views', 'invert_view_boxes', 'invert_view_chain', 'merge_views',
-           'rotation_views']
+           'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer']

@@ -42,7 +42,7 @@ from typing import List, NamedTuple, Optional
 
 import numpy as np
 
-from .track_tta import circular_median
+from ..geometry.tta_views import circular_median
 
 
 @dataclass(frozen=True)

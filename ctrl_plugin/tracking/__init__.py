@@ -1,5 +1,6 @@
 """Bidirectional immortal tracking: motion model, association, tracker, hook."""
-from .association import Association, associate, nms_bev
+from ..geometry.nms import nms_bev
+from .association import Association, associate
 from .bidirectional_immortal_tracker import (
                                              BidirectionalImmortalTracker,
                                              FrameUpdate,

@@ -10,6 +10,7 @@ from typing import List, NamedTuple
 import numpy as np
 
 from ..geometry import ego_to_world_boxes, iou_3d, near_pairs
+from ..geometry.nms import nms_bev
 from ..geometry.transforms import check_pose
 from ..structures import FrameDetections, TrackSource
 from .association import (
@@ -19,7 +20,6 @@ from .association import (
     associate_cascade,
     associate_sparse,
     distance_round,
-    nms_bev,
     suppress_births,
 )
 from .motion_model import BatchedCVFilter, MotionModelConfig

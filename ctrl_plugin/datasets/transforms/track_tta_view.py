@@ -2,7 +2,7 @@
 from mmcv.transforms import BaseTransform
 from mmdet3d.registry import TRANSFORMS
 
-from ...postprocess.track_tta import TTAView, apply_view_boxes, apply_view_points
+from ...geometry.tta_views import TTAView, apply_view_boxes, apply_view_points
 
 BOX_KEYS = ('proposals', 'gt_boxes')
 
@@ -10,7 +10,7 @@ BOX_KEYS = ('proposals', 'gt_boxes')
 @TRANSFORMS.register_module()
 class TrackTTAView(BaseTransform):
     """Show a track in one fixed view: flip along x, then along y, then rotate about z
-    (:class:`~ctrl_plugin.postprocess.track_tta.TTAView`), points and boxes alike, in the
+    (:class:`~ctrl_plugin.geometry.tta_views.TTAView`), points and boxes alike, in the
     track's reference pose. Appends the view to ``results['tta_view']`` (a tuple of view
     tuples, in the order applied) so the refiner maps its boxes back through the whole chain
     (:class:`~ctrl_plugin.models.detectors.TrackRefiner`).

@@ -10,7 +10,7 @@ from mmdet3d.structures import Det3DDataSample, LiDARInstance3DBoxes
 from mmengine.structures import InstanceData
 
 from ...geometry import transform_boxes
-from ...postprocess.track_tta import invert_view_chain
+from ...geometry.tta_views import invert_view_chain
 
 
 @MODELS.register_module()

@@ -12,7 +12,7 @@ from typing import Optional
 
 import torch
 
-from ...tracking.association import nms_bev
+from ...geometry.nms import nms_bev
 
 
 def rotated_nms(boxes: torch.Tensor, scores: torch.Tensor, iou_threshold: float,

@@ -10,8 +10,8 @@ from mmengine.structures import InstanceData
 from torch import nn
 
 from ...geometry import transform_boxes
-from ...postprocess.track_tta import merge_views
 from ...utils.arrays import to_numpy
+from .merge_views import merge_views
 
 
 @MODELS.register_module()
@@ -19,7 +19,7 @@ class TrackTTAModel(BaseTTAModel):
     """Track TTA (paper §3.4): the wrapped refiner runs once per view of every track (views
     from ``TrackTTAView`` transforms inside ``TestTimeAug``, collated by
     ``collate_track_views``); the refiner maps each view's boxes back to the track's reference
-    pose, and :func:`~ctrl_plugin.postprocess.track_tta.merge_views` merges them per time
+    pose, and :func:`~ctrl_plugin.models.tta.merge_views.merge_views` merges them per time
     step (score-weighted centre and size, circular-median heading, mean score).
 
     ``tools/test.py CONFIG CKPT --tta`` builds it from ``cfg.tta_model`` with the config's

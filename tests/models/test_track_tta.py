@@ -8,7 +8,7 @@ import torch
 from mmdet3d.registry import MODELS, TRANSFORMS
 
 from ctrl_plugin.datasets.transforms import collate_track_views
-from ctrl_plugin.postprocess import (
+from ctrl_plugin.geometry.tta_views import (
     TTAView,
     apply_view_boxes,
     apply_view_points,
@@ -17,9 +17,9 @@ from ctrl_plugin.postprocess import (
     double_flip_views,
     invert_view_boxes,
     invert_view_chain,
-    merge_views,
     rotation_views,
 )
+from ctrl_plugin.models.tta import merge_views
 from tests.models.test_refiner import SMALL_BACKBONE, SMALL_HEAD, track_batch
 
 

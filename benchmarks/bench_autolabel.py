@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault('OMP_NUM_THREADS', '2')
     from ctrl_plugin.apis import AutoLabeler
-    from ctrl_plugin.data.synthetic import generate_split
+    from ctrl_plugin.simulation import generate_split
     rows = []
     for n in args.frames:
         data = os.path.join(args.work, f'data_{n}')

@@ -63,11 +63,11 @@ CAR_L1_AP = (70.0, 80.0)
 
 def parse_args(argv=None):
     """Command line."""
-    from ctrl_plugin.detection import DEFAULT_PRESET, PRESETS
+    from ctrl_plugin.simulation import DEFAULT_PRESET, DETECTOR_PRESETS
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seq-root', default='data/synthetic/bench/train',
                         help='sequences with GT (default: bench train, generated if missing)')
-    parser.add_argument('--preset', default=DEFAULT_PRESET, choices=sorted(PRESETS))
+    parser.add_argument('--preset', default=DEFAULT_PRESET, choices=sorted(DETECTOR_PRESETS))
     parser.add_argument('--detections', help='directory of <sequence>.npz detection files '
                         '(instead of simulating --preset)')
     parser.add_argument('--seed', type=int, default=0, help='simulated detector seed')
@@ -78,12 +78,12 @@ def parse_args(argv=None):
 
 def load(args) -> tuple:
     """Sequences and their detections."""
-    from ctrl_plugin.data import list_sequences, read_sequence
-    from ctrl_plugin.detection import PRESETS, SimulatedDetector
+    from ctrl_plugin.sequences import list_sequences, read_sequence
+    from ctrl_plugin.simulation import DETECTOR_PRESETS, SimulatedDetector
     from ctrl_plugin.structures import SequenceDetections
     root = args.seq_root
     if not os.path.isdir(root) and root == 'data/synthetic/bench/train':
-        from ctrl_plugin.data.synthetic import generate_split
+        from ctrl_plugin.simulation import generate_split
         generate_split('data/synthetic', 'bench', ['train'])
     names = list_sequences(root)[:args.max_sequences]
     if not names:
@@ -93,7 +93,7 @@ def load(args) -> tuple:
         dets = [SequenceDetections.load(os.path.join(args.detections, f'{s.name}.npz'))
                 for s in seqs]
     else:
-        detector = SimulatedDetector(config=PRESETS[args.preset], seed=args.seed)
+        detector = SimulatedDetector(config=DETECTOR_PRESETS[args.preset], seed=args.seed)
         dets = [detector.detect_sequence(s) for s in seqs]
     return seqs, dets
 

@@ -63,7 +63,7 @@ def predict_frames(config: str, checkpoint: str, seq_root: str, frame_interval: 
     import mmengine
 
     from ctrl_plugin.apis.config import run_test_loop
-    from ctrl_plugin.detection.mmdet3d_results import detections_from_results
+    from ctrl_plugin.sequences.mmdet3d_results import detections_from_results
     cfg = _cfg(config, seq_root, frame_interval, options)
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, 'results.pkl')
@@ -98,8 +98,8 @@ def run_options(specs) -> dict:
 
 def quality(args) -> int:
     """The quality tables (see the module docstring)."""
-    from ctrl_plugin.data import read_sequences
     from ctrl_plugin.evaluation.functional import detections_eval_set, evaluate_all, gt_eval_set
+    from ctrl_plugin.sequences import read_sequences
     from ctrl_plugin.structures import SequenceDetections
     sequences = read_sequences(args.seq_root)
     scored = scored_frames(sequences, args.frame_interval)

@@ -24,9 +24,9 @@ TARGET_S = 10.0
 def speed(seq_dir: str, track_path: str, limit: int) -> bool:
     """Time the build of all tracks and of the ``limit`` longest; True when the target holds
     for the ``limit``-track case (the issue's "~150 tracks")."""
-    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import TrackSet
-    from ctrl_plugin.trackdata import build_sequence_track_data
+    from ctrl_plugin.track_database import build_sequence_track_data
     seq = read_sequence(seq_dir)
     full = TrackSet.load(track_path)
     longest = sorted(full.tracks, key=len, reverse=True)[:limit]

@@ -140,7 +140,7 @@ def load_suite(gt_root: str, det_root: str, nopose: bool) -> tuple:
     """Sequences (poses replaced by the identity with ``nopose``) and their detections."""
     from dataclasses import replace
 
-    from ctrl_plugin.data import read_sequences
+    from ctrl_plugin.sequences import read_sequences
     from ctrl_plugin.structures import Sequence, SequenceDetections
     seqs = read_sequences(gt_root)
     dets = [SequenceDetections.load(os.path.join(det_root, f'{s.name}.npz')) for s in seqs]

@@ -21,8 +21,8 @@ import os
 import sys
 import time
 
-from ctrl_plugin.data import read_sequence
 from ctrl_plugin.evaluation.functional import evaluate_all, gt_eval_set, trackset_eval_set
+from ctrl_plugin.sequences import read_sequence
 from ctrl_plugin.structures import SequenceDetections
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
 

@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from ctrl_plugin.data import FrameData, write_sequence
 from ctrl_plugin.geometry import world_to_ego_boxes, yaw_pose
+from ctrl_plugin.sequences import FrameData, write_sequence
 from ctrl_plugin.structures import GTInstances, Track, TrackSet
 
 TARGET_GIB, TARGET_S = 2.0, 30.0

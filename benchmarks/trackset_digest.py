@@ -33,7 +33,7 @@ def variants() -> dict:
 
 def digests(suites, num_sequences: int) -> dict:
     """``{'<gt root>:<variant>': sha256}``, printed as they come."""
-    from ctrl_plugin.data import read_sequences
+    from ctrl_plugin.sequences import read_sequences
     from ctrl_plugin.structures import SequenceDetections
     from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
     out = {}

@@ -9,24 +9,27 @@ from . import compat
 compat.apply_all()
 
 from . import (  # noqa: E402
-           data,
-           detection,
-           engine,
-           evaluation,
-           geometry,
-           models,
-           postprocess,
-           structures,
-           trackdata,
-           tracking,  # noqa: E402
+    datasets,
+    engine,
+    evaluation,
+    geometry,
+    models,
+    postprocess,
+    sequences,
+    simulation,
+    structures,
+    track_database,
+    tracking,
+    visualization,
 )
 from .datasets import SequenceFrameDataset, TrackDataset  # noqa: E402
 from .evaluation import WaymoStyleMetric  # noqa: E402
 from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  # noqa: E402
+from .version import __version__  # noqa: E402
 
-__version__ = '0.1.0'
 
-__all__ = ['apis', 'compat', 'data', 'detection', 'engine', 'evaluation', 'geometry', 'models',
-           'postprocess', 'structures', 'trackdata', 'tracking', 'SequenceFrameDataset',
+__all__ = ['compat', 'datasets', 'engine', 'evaluation', 'geometry', 'models', 'postprocess',
+           'sequences', 'simulation', 'structures', 'track_database', 'tracking',
+           'visualization', 'SequenceFrameDataset',
            'TrackDataset', 'WaymoStyleMetric', 'BidirectionalImmortalTracker',
            'BidirectionalTrackingHook', '__version__']

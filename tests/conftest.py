@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import ctrl_plugin  # noqa: F401  (registers modules, applies compat fixes)
-from ctrl_plugin.data import FrameData, write_sequence
 from ctrl_plugin.geometry import yaw_pose
+from ctrl_plugin.sequences import FrameData, write_sequence
 from ctrl_plugin.structures import GTInstances
 
 REPO = Path(__file__).resolve().parents[1]
@@ -67,7 +67,7 @@ def pandaset_sequence(tmp_path_factory):
     """PandaSet seq 002 converted once per test session into our format."""
     if not (PANDASET_DIR / 'poses.npz').is_file():
         pytest.skip(f'PandaSet sequence not found at {PANDASET_DIR}')
-    from ctrl_plugin.data import PandaSetReader
+    from ctrl_plugin.sequences import PandaSetReader
     reader = PandaSetReader(PANDASET_DIR)
     root = tmp_path_factory.mktemp('pandaset')
     return write_sequence(root, reader.name, reader, reader.metainfo)
@@ -77,7 +77,7 @@ def _track_db(tmp_path, name: str, columns: int, metainfo: dict):
     import json
 
     from ctrl_plugin.structures import FrameDetections, SequenceDetections
-    from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+    from ctrl_plugin.track_database import build_sequence_track_data, write_database
     from ctrl_plugin.tracking import track_sequence
     seq_root = tmp_path / f'{name}_seqs'
     seq = write_sequence(seq_root, 'tiny', make_frames(12, columns=columns), metainfo)
@@ -107,5 +107,5 @@ def tiny_track_db(tmp_path):
 def tiny_waymo_track_db(tmp_path):
     """As :func:`tiny_track_db` with Waymo's point layout: ``x, y, z, intensity, elongation,
     mask_index`` + ``time_enc`` (7 columns)."""
-    from ctrl_plugin.data.waymo_infos import WAYMO_POINT_COLUMNS
+    from ctrl_plugin.sequences.waymo_infos import WAYMO_POINT_COLUMNS
     return _track_db(tmp_path, 'tdb_waymo', 6, dict(point_columns=WAYMO_POINT_COLUMNS))

@@ -35,7 +35,7 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, 
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     root, _ = tiny_sequence
     if cfg.get('load_dim', 5) != 5:  # e.g. Waymo's 6 stored columns
-        from ctrl_plugin.data import write_sequence
+        from ctrl_plugin.sequences import write_sequence
         from tests.conftest import make_frames
         root = tmp_path / f'seqs{cfg.load_dim}'
         write_sequence(root, 'tiny', make_frames(columns=cfg.load_dim),

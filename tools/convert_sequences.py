@@ -17,7 +17,7 @@ import sys
 
 from mmengine.utils import ProgressBar
 
-from ctrl_plugin.data import (
+from ctrl_plugin.sequences import (
     FrameData,
     PandaSetReader,
     list_sequences,

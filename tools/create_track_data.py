@@ -5,7 +5,7 @@ Example::
     python tools/create_track_data.py --seq-root data/synthetic/bench/val \
         --tracks work_dirs/main/tracks/val --out work_dirs/trackdata/val --split val
 
-Writes ``<out>/<sequence>.npz`` (see ``ctrl_plugin/trackdata/track_database.py``) and
+Writes ``<out>/<sequence>.npz`` (see ``ctrl_plugin/track_database/database.py``) and
 ``<out>/manifest.json`` (what ``TrackDataset`` reads). Each database records the build
 options and a key of its TrackSet's bytes; a rerun skips the databases that are current
 (resumable, also after a SIGKILL: the manifest is rewritten after every finished sequence, and
@@ -46,9 +46,9 @@ def build_one(job) -> dict:
     import torch
     torch.set_num_threads(1)
     import ctrl_plugin  # noqa: F401
-    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import TrackSet
-    from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+    from ctrl_plugin.track_database import build_sequence_track_data, write_database
     seq_dir, track_path, out_path, kw, key = job
     seq = read_sequence(seq_dir)
     ts = TrackSet.load(track_path)

@@ -16,7 +16,6 @@ import json
 import os
 import sys
 
-from ctrl_plugin.data import read_sequences
 from ctrl_plugin.evaluation.functional import (
     detections_eval_set,
     evaluate_all,
@@ -25,6 +24,7 @@ from ctrl_plugin.evaluation.functional import (
     json_safe,
     trackset_eval_set,
 )
+from ctrl_plugin.sequences import read_sequences
 from ctrl_plugin.structures import SequenceDetections, TrackSet
 from ctrl_plugin.utils.io import npz_members
 

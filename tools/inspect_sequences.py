@@ -13,9 +13,9 @@ import os
 import sys
 from dataclasses import asdict
 
-from ctrl_plugin.data import read_sequence
-from ctrl_plugin.data.sequence_format import list_sequences
-from ctrl_plugin.data.statistics import format_statistics, sequence_statistics
+from ctrl_plugin.sequences import read_sequence
+from ctrl_plugin.sequences.sequence_format import list_sequences
+from ctrl_plugin.sequences.statistics import format_statistics, sequence_statistics
 from ctrl_plugin.visualization import plot_bev
 
 

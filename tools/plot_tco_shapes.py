@@ -49,8 +49,8 @@ def gt_track(seq, gt_id: str, frames) -> 'object':
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
-    from ctrl_plugin.data import read_sequence
     from ctrl_plugin.postprocess import gt_base_boxes
+    from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import TrackSet
     from ctrl_plugin.visualization.shapes import plot_track_shapes, track_shape_panels
     seq = read_sequence(os.path.join(args.seq_root, args.sequence))

@@ -105,8 +105,8 @@ def process_one(job) -> dict:
     from mmdet3d.registry import TASK_UTILS
 
     import ctrl_plugin  # noqa: F401  (registers the steps)
-    from ctrl_plugin.data import read_sequence
     from ctrl_plugin.postprocess import EmptyBoxRemover, TrackCoherenceOptimizer, gt_base_boxes
+    from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import TrackSet
     in_path, seq_dir, out_path, steps, gt_base, key = job
     trackset = TrackSet.load(in_path)

@@ -26,8 +26,8 @@ import os
 import pickle
 import sys
 
-from ctrl_plugin.data import read_sequence
 from ctrl_plugin.postprocess import TrackRescorer, crossfit_rescore, track_labels
+from ctrl_plugin.sequences import read_sequence
 from ctrl_plugin.structures import TrackSet
 from ctrl_plugin.utils.io import atomic_write
 

@@ -14,12 +14,12 @@ import sys
 
 from mmengine.utils import ProgressBar
 
-from ctrl_plugin.data import read_sequences
-from ctrl_plugin.detection import (
+from ctrl_plugin.sequences import read_sequences
+from ctrl_plugin.sequences.mmdet3d_results import detections_from_results
+from ctrl_plugin.simulation import (
     DEFAULT_PRESET,
-    PRESETS,
+    DETECTOR_PRESETS,
     SimulatedDetector,
-    detections_from_results,
 )
 
 
@@ -28,7 +28,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('gt', help='directory of sequences')
     parser.add_argument('--out', required=True)
-    parser.add_argument('--preset', default=DEFAULT_PRESET, choices=sorted(PRESETS),
+    parser.add_argument('--preset', default=DEFAULT_PRESET, choices=sorted(DETECTOR_PRESETS),
                         help='detector error model (default v3; waymo_offline_v2, '
                         'waymo_offline: the earlier models)')
     parser.add_argument('--seed', type=int, default=0)
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
         for det in detections_from_results(args.from_results, sequences):
             det.save(os.path.join(args.out, f'{det.sequence_name}.npz'))
     else:
-        detector = SimulatedDetector(config=PRESETS[args.preset], seed=args.seed)
+        detector = SimulatedDetector(config=DETECTOR_PRESETS[args.preset], seed=args.seed)
         bar = ProgressBar(len(sequences))
         for seq in sequences:
             detector.detect_sequence(seq).save(os.path.join(args.out, f'{seq.name}.npz'))

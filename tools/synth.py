@@ -14,8 +14,8 @@ import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from ctrl_plugin.data.synthetic import (
-    PRESETS,
+from ctrl_plugin.simulation import (
+    WORLD_PRESETS,
     generate_split,
     preset_config,
     sequence_name,
@@ -28,7 +28,7 @@ from ctrl_plugin.utils.processes import die_with_parent
 def parse_args(argv=None) -> argparse.Namespace:
     """Command-line arguments."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--preset', default='bench', choices=sorted(PRESETS))
+    parser.add_argument('--preset', default='bench', choices=sorted(WORLD_PRESETS))
     parser.add_argument('--out', default='data/synthetic')
     parser.add_argument('--splits', nargs='*', help='default: all splits of the preset')
     parser.add_argument('--frames', type=positive_int, help='override frames per sequence')

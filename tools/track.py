@@ -52,7 +52,7 @@ def track_one(job) -> str:
     torch.set_num_threads(1)
     from mmdet3d.registry import TASK_UTILS
 
-    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import SequenceDetections, check_detections_match
     from ctrl_plugin.tracking import track_sequence
     det_path, seq_dir, out_path, cfg = job

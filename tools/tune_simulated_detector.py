@@ -21,8 +21,6 @@ import sys
 
 import numpy as np
 
-from ctrl_plugin.data import list_sequences, read_sequence
-from ctrl_plugin.detection import PRESETS, SimulatedDetector
 from ctrl_plugin.evaluation.functional import (
     detections_eval_set,
     evaluate_detection,
@@ -30,6 +28,8 @@ from ctrl_plugin.evaluation.functional import (
 )
 from ctrl_plugin.geometry import iou_3d
 from ctrl_plugin.postprocess import observed_gt_iou
+from ctrl_plugin.sequences import list_sequences, read_sequence
+from ctrl_plugin.simulation import DETECTOR_PRESETS, SimulatedDetector
 from ctrl_plugin.tracking import track_sequence
 
 BINS = ((1, 1), (2, 4), (5, 19), (20, 10 ** 9))
@@ -39,7 +39,8 @@ def parse_args(argv=None):
     """Command line."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('seq_root', help='directory of (train) sequences with GT')
-    parser.add_argument('--presets', nargs='+', default=sorted(PRESETS), choices=sorted(PRESETS))
+    parser.add_argument('--presets', nargs='+', default=sorted(DETECTOR_PRESETS),
+                        choices=sorted(DETECTOR_PRESETS))
     parser.add_argument('--max-sequences', type=int, default=3)
     parser.add_argument('--seed', type=int, default=0)
     return parser.parse_args(argv)
@@ -91,7 +92,7 @@ def main(argv=None) -> int:
             + ''.join(f'{f"{lo}-{hi}" if hi < 10 ** 9 else f"{lo}+":>8}' for lo, hi in BINS))
     print(head + '\n' + '-' * len(head))
     for preset in args.presets:
-        detector = SimulatedDetector(config=PRESETS[preset], seed=args.seed)
+        detector = SimulatedDetector(config=DETECTOR_PRESETS[preset], seed=args.seed)
         dets = [detector.detect_sequence(s) for s in seqs]
         res = evaluate_detection(gt_eval_set(seqs), detections_eval_set(seqs, dets))
         tps, fps, fp_obs = [], [], []

@@ -16,7 +16,7 @@ import os
 import time
 from typing import Dict, List
 
-from ..data import read_sequence
+from ..sequences import read_sequence
 from .autolabel_records import StageSummary, recorded_counts, up_to_date, write_key
 
 
@@ -26,7 +26,7 @@ def run_detector(labeler, seq_root: str, out_dir: str, names: List[str],
     detector; rank 0 writes the files); returns the stage's summary."""
     from mmengine.dist import barrier, get_dist_info
 
-    from ..detection import detections_from_results
+    from ..sequences.mmdet3d_results import detections_from_results
     from .config import load_config, retarget_dataset, run_test_loop, without_hooks
     det = labeler.settings['detector']
     summ = StageSummary('detector')

@@ -11,7 +11,7 @@ from typing import Dict, List, Optional
 
 import mmengine
 
-from ..data import read_sequence
+from ..sequences import read_sequence
 from ..structures import DEFAULT_CLASSES, TrackSet
 from ..utils.io import atomic_write
 from . import autolabel_stages as stages
@@ -88,7 +88,6 @@ def finish_job(job) -> dict:
     ``{stage: (ran, seconds, counts)}`` or ``{'error': message}``."""
     import torch
     torch.set_num_threads(1)
-    import ctrl_plugin  # noqa: F401
     seq_dir, in_path, out_dir, steps, keys, resume, strict, provenance, thresholds = job
     out = {}
     try:

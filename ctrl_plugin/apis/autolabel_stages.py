@@ -10,7 +10,7 @@ stage          output (world frame for tracks; LiDAR boxes ``(x, y, z_bottom, l,
 detect         :class:`SequenceDetections` (ego frames)
 track          :class:`TrackSet`
 proposals      :class:`TrackSet` (rescored and/or smoothed tracks: the refiner's input)
-trackdata      a track database file (see :mod:`ctrl_plugin.trackdata`)
+trackdata      a track database file (see :mod:`ctrl_plugin.track_database`)
 postprocess    :class:`TrackSet` (empty-box removal, TCO, … in order)
 =============  =========================================================================
 
@@ -63,16 +63,16 @@ def detect(seq: Sequence, cfg: dict) -> SequenceDetections:
     ``simulated`` or ``directory``)."""
     kind = cfg['type']
     if kind == 'simulated':
-        from ..detection import DEFAULT_PRESET, PRESETS, SimulatedDetector
+        from ..simulation import DEFAULT_PRESET, DETECTOR_PRESETS, SimulatedDetector
         if any(f.gt is None for f in seq.frames):
             raise ValueError(f'sequence {seq.name!r}: the simulated detector needs GT in every '
                              'frame (it perturbs the GT); use detector.type="directory" or '
                              '"results" for unlabelled sequences')
         preset = cfg.get('preset', DEFAULT_PRESET)
-        if preset not in PRESETS:
+        if preset not in DETECTOR_PRESETS:
             raise ValueError(f'detector.preset: unknown {preset!r}; choose from '
-                             f'{sorted(PRESETS)}')
-        det = SimulatedDetector(config=PRESETS[preset], seed=int(cfg.get('seed', 0)))
+                             f'{sorted(DETECTOR_PRESETS)}')
+        det = SimulatedDetector(config=DETECTOR_PRESETS[preset], seed=int(cfg.get('seed', 0)))
         return det.detect_sequence(seq)
     if kind in BATCH_DETECTOR_TYPES:
         raise ValueError(f'sequence {seq.name!r}: the {kind} detector stage wrote no '
@@ -115,7 +115,7 @@ def build_track_data(seq: Sequence, trackset: TrackSet, out_path: str, options: 
     """Write the track database of ``trackset`` to ``out_path``; returns its manifest entry.
     ``options``: ``extra_width``, ``max_points``, ``seed`` (as ``tools/create_track_data.py``;
     GT is attached when every frame has it)."""
-    from ..trackdata import build_sequence_track_data, write_database
+    from ..track_database import build_sequence_track_data, write_database
     kw = dict(options)
     kw.setdefault('with_gt', all(f.gt is not None for f in seq.frames))
     records, gt, meta, stats = build_sequence_track_data(seq, trackset, **kw)

@@ -34,7 +34,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Tuple
 
-from ..data import list_sequences, read_sequence
+from ..sequences import list_sequences, read_sequence
 from ..structures import TrackSet
 from ..utils.io import atomic_write
 from . import autolabel_stages as stages

@@ -35,7 +35,7 @@ from typing import Dict, List, Optional
 
 from mmengine.config import Config
 
-from ..data import list_sequences, read_sequence
+from ..sequences import list_sequences, read_sequence
 from ..structures import SequenceDetections, TrackSet
 from . import autolabel_stages as stages
 from .autolabel_records import (
@@ -84,7 +84,6 @@ def sequence_job(job) -> dict:
     returns ``{stage: (ran, seconds, counts)}`` or ``{'error': message}``."""
     import torch
     torch.set_num_threads(1)
-    import ctrl_plugin  # noqa: F401  (registers the tracker and the steps)
     seq_dir, out_dir, settings, keys, resume, strict = job
     out = {}
     todo = stage_list(settings)
@@ -177,7 +176,7 @@ class AutoLabeler:
     def stage_keys(self, seq_dir: str, settings: Optional[dict] = None) -> Dict[str, str]:
         """The chained key of every stage of one sequence (``settings``: this labeler's, or
         a variant of them, as the training data's)."""
-        from ..data.sequence_format import INFO_FILE
+        from ..sequences.sequence_format import INFO_FILE
         s = settings or self.settings
         det = dict(s['detector'])
         if det['type'] == 'results':

@@ -17,8 +17,8 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..data.sequence_format import FORMAT_VERSION, dump_index, frame_info
 from ..geometry import count_points_in_boxes, world_to_ego_boxes
+from ..sequences.sequence_format import FORMAT_VERSION, dump_index, frame_info
 from ..structures import FrameRecord, GTInstances, Sequence, TrackSet
 from ..structures.det3d_samples import trackset_to_det3d_samples
 from ..utils.io import atomic_directory, atomic_write

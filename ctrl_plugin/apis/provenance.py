@@ -25,8 +25,8 @@ FROM_GT = ('labels made from detections simulated from the GT (the simulated det
 
 @functools.lru_cache(maxsize=1)
 def _project_version() -> tuple:
-    import ctrl_plugin
-    root = os.path.dirname(os.path.dirname(os.path.abspath(ctrl_plugin.__file__)))
+    from ..version import __version__
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     commit = None
     if os.path.exists(os.path.join(root, '.git')):
         try:
@@ -35,7 +35,7 @@ def _project_version() -> tuple:
             commit = out.stdout.strip() or None if out.returncode == 0 else None
         except (OSError, subprocess.SubprocessError):
             commit = None
-    return ctrl_plugin.__version__, commit
+    return __version__, commit
 
 
 def project_version() -> dict:

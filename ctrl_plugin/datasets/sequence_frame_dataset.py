@@ -3,7 +3,7 @@
 This is how a base detector (any mmdet3d LiDAR model) trains and predicts on our sequences —
 synthetic, PandaSet or converted Waymo — with the usual mmdet3d pipelines
 (``LoadPointsFromFile(coord_type='LIDAR', load_dim=C, use_dim=…)``, ``Pack3DDetInputs``…).
-Each data info is the frame info of :mod:`ctrl_plugin.data.sequence_format` with the point path
+Each data info is the frame info of :mod:`ctrl_plugin.sequences.sequence_format` with the point path
 made absolute, plus ``sequence_name`` and ``frame_idx`` so predictions can be grouped back into
 sequences (add them to ``Pack3DDetInputs.meta_keys`` to see them in ``Det3DDataSample``).
 """
@@ -17,8 +17,8 @@ from mmdet3d.registry import DATASETS
 from mmdet3d.structures import LiDARInstance3DBoxes
 from mmengine.registry import DefaultScope
 
-from ..data.neighbour_frames import NeighbourFrame, neighbour_indices
-from ..data.sequence_format import list_sequences, read_sequence
+from ..sequences.neighbour_frames import NeighbourFrame, neighbour_indices
+from ..sequences.sequence_format import list_sequences, read_sequence
 from ..structures import DEFAULT_CLASSES
 
 
@@ -35,7 +35,7 @@ class SequenceFrameDataset(Det3DDataset):
         test_mode: no GT is required (unlabelled frames are fine).
         filter_empty_gt: in training, skip frames without GT of the selected classes.
         neighbour_offsets: frame offsets of past/future frames to attach to each sample as
-            ``neighbour_frames`` (:class:`~ctrl_plugin.data.neighbour_frames.NeighbourFrame`
+            ``neighbour_frames`` (:class:`~ctrl_plugin.sequences.neighbour_frames.NeighbourFrame`
             dicts, frames outside the sequence skipped) for ``LoadNeighbourFrames``; None:
             none (single-frame input).
         frame_interval: use every ``frame_interval``-th frame of each sequence as a sample

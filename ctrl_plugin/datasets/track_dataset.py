@@ -26,7 +26,7 @@ from mmengine.dataset import BaseDataset
 from mmengine.registry import DefaultScope
 
 from ..structures import DEFAULT_CLASSES
-from ..trackdata import TrackDatabase, read_manifest
+from ..track_database import TrackDatabase, read_manifest
 
 CLASSES = DEFAULT_CLASSES
 

@@ -15,7 +15,7 @@ SMOKE = str(REPO / 'configs' / 'smoke' / 'ctrl_refiner_smoke.py')
 @pytest.fixture(scope='module')
 def tiny_root(tmp_path_factory):
     """Two tiny synthetic sequences (12 frames each) in one root."""
-    from ctrl_plugin.data.synthetic import generate_split
+    from ctrl_plugin.simulation import generate_split
     tmp = tmp_path_factory.mktemp('autolabel_data')
     out = generate_split(str(tmp), 'tiny', num_frames=12, progress=False)
     root = tmp / 'seqs'

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ctrl_plugin.apis import AutoLabeler
-from ctrl_plugin.data import read_sequence
+from ctrl_plugin.sequences import read_sequence
 from ctrl_plugin.structures import TrackSet
 
 REPO = Path(__file__).resolve().parents[2]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ctrl_plugin.apis import AutoLabeler
-from ctrl_plugin.data import FrameData, read_sequence, write_sequence
+from ctrl_plugin.sequences import FrameData, read_sequence, write_sequence
 from ctrl_plugin.structures import TrackSet
 from tests.apis.test_autolabel import centroid_detector, config
 

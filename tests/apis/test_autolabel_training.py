@@ -45,7 +45,7 @@ def test_missing_models_are_trained_then_used(tiny_root, tmp_path):  # noqa: F81
     # the rescorer is fitted on every training track (as `rescore_tracks.py fit`)
     model = pickle.load(open(models / 'rescorer.pkl', 'rb'))
     sets = [TrackSet.load(out / 'training' / 'tracks' / f'{n}.npz') for n in names]
-    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.sequences import read_sequence
     labels = [track_labels(ts, read_sequence(tiny_root / n)) for ts, n in zip(sets, names)]
     again = TrackRescorer().fit(sets, labels)
     assert np.allclose(model.track_scores(sets[0]), again.track_scores(sets[0]))
@@ -90,7 +90,7 @@ def test_training_needs_labelled_sequences(tiny_root, tmp_path):  # noqa: F811
 def test_missing_fsd_checkpoint_is_trained_on_the_train_root(tmp_path):
     """FSD as the base detector with no checkpoint yet: the auto-labeller trains it through
     mmengine's train loop on the training sequences, then detects with it."""
-    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.sequences import write_sequence
     from tests.conftest import make_frames
     root = tmp_path / 'seqs'
     write_sequence(root, 'tiny', make_frames(6),

@@ -12,7 +12,7 @@ from ctrl_plugin.apis.operating_point import (
     apply_operating_point,
     read_operating_point,
 )
-from ctrl_plugin.data import read_sequence
+from ctrl_plugin.sequences import read_sequence
 from ctrl_plugin.structures import Track, TrackSet
 from tests.apis.test_autolabel import config
 

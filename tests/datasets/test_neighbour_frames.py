@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from mmdet3d.registry import DATASETS, TRANSFORMS
 
-from ctrl_plugin.data import write_sequence
-from ctrl_plugin.data.neighbour_frames import frame_dropout, neighbour_indices
-from ctrl_plugin.data.sequence_format import FrameData
 from ctrl_plugin.geometry import yaw_pose
 from ctrl_plugin.geometry.transforms import invert_pose
+from ctrl_plugin.sequences import write_sequence
+from ctrl_plugin.sequences.neighbour_frames import frame_dropout, neighbour_indices
+from ctrl_plugin.sequences.sequence_format import FrameData
 
 WORLD = np.random.default_rng(0).uniform(-20, 20, (30, 3))  # static world points
 

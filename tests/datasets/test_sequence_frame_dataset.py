@@ -41,7 +41,7 @@ def test_class_selection_drops_other_classes(tiny_sequence):
 
 
 def test_test_mode_without_gt(tmp_path):
-    from ctrl_plugin.data import FrameData, write_sequence
+    from ctrl_plugin.sequences import FrameData, write_sequence
     from tests.conftest import make_frames
     frames = [FrameData(f.timestamp, f.ego2world, f.points, None) for f in make_frames(3)]
     write_sequence(tmp_path, 'unlabelled', frames, {})

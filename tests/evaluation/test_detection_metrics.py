@@ -189,9 +189,9 @@ def test_matching_prefers_higher_total_iou_and_respects_cutoffs():
 def test_predictions_on_unannotated_frames_are_not_false_positives(tmp_path):
     """Frame 1 has no GT annotation (gt None): its predictions are left out with a warning,
     not counted as false positives (frame 0's one correct box keeps AP = 1)."""
-    from ctrl_plugin.data import FrameData, write_sequence
     from ctrl_plugin.evaluation.functional import detections_eval_set, gt_eval_set
     from ctrl_plugin.geometry import yaw_pose
+    from ctrl_plugin.sequences import FrameData, write_sequence
     from ctrl_plugin.structures import FrameDetections, GTInstances, SequenceDetections
     box = np.array([[5.0, 0, 0, 4.5, 1.9, 1.6, 0]])
     frames = [FrameData(0.0, yaw_pose(), np.zeros((4, 4), np.float32),

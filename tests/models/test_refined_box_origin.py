@@ -8,11 +8,11 @@ import numpy as np
 import torch
 from mmdet3d.registry import DATASETS, METRICS, MODELS
 
-from ctrl_plugin.data import write_sequence
 from ctrl_plugin.datasets.transforms import collate_tracks
 from ctrl_plugin.models.tta.track_tta_model import TrackTTAModel
+from ctrl_plugin.sequences import write_sequence
 from ctrl_plugin.structures import FrameDetections, SequenceDetections, TrackSet, TrackSource
-from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+from ctrl_plugin.track_database import build_sequence_track_data, write_database
 from ctrl_plugin.tracking import track_sequence
 from tests.conftest import make_frames
 from tests.models.test_refiner import SMALL_BACKBONE, SMALL_HEAD

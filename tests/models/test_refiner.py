@@ -167,9 +167,9 @@ def test_inference_needs_no_gt(tmp_path):
 
     from mmdet3d.registry import DATASETS
 
-    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.sequences import write_sequence
     from ctrl_plugin.structures import FrameDetections, SequenceDetections
-    from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+    from ctrl_plugin.track_database import build_sequence_track_data, write_database
     from ctrl_plugin.tracking import track_sequence
     from tests.conftest import make_frames
     frames = make_frames(6)

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from mmdet3d.registry import TASK_UTILS
 
-from ctrl_plugin.data import FrameData, write_sequence
 from ctrl_plugin.geometry import iou_3d, world_to_ego_boxes, yaw_pose
 from ctrl_plugin.postprocess import (
     TCOSettings,
@@ -16,6 +15,7 @@ from ctrl_plugin.postprocess import (
     register_shapes,
 )
 from ctrl_plugin.postprocess.box_points import to_box_frame
+from ctrl_plugin.sequences import FrameData, write_sequence
 from ctrl_plugin.structures import GTInstances, Track, TrackSet
 from tests.conftest import load_tool
 

@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import FrameData, write_sequence
 from ctrl_plugin.geometry import yaw_pose
 from ctrl_plugin.postprocess import (
     FEATURES,
@@ -10,6 +9,7 @@ from ctrl_plugin.postprocess import (
     track_features,
     track_labels,
 )
+from ctrl_plugin.sequences import FrameData, write_sequence
 from ctrl_plugin.structures import GTInstances, Track, TrackSet, TrackSource
 
 

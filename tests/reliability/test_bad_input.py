@@ -16,7 +16,7 @@ import torch
 from mmdet3d.registry import MODELS
 from torch import nn
 
-from ctrl_plugin.data import write_sequence
+from ctrl_plugin.sequences import write_sequence
 from ctrl_plugin.utils.cli import run_cli
 from ctrl_plugin.utils.config_keys import (
     PROJECT_KEYS,
@@ -98,7 +98,7 @@ def one_point_track_db(tmp_path):
     """Three tracks (one per class) with exactly one point each: with batch size 2 the last
     batch of an epoch is one track with one point (one voxel at every UNet level)."""
     from ctrl_plugin.structures import FrameDetections, SequenceDetections
-    from ctrl_plugin.trackdata import build_sequence_track_data, write_database
+    from ctrl_plugin.track_database import build_sequence_track_data, write_database
     from ctrl_plugin.tracking import track_sequence
     seq = write_sequence(tmp_path / 'seqs', 'tiny', make_frames(12), {})
     dets = SequenceDetections('tiny', [FrameDetections(
@@ -348,7 +348,7 @@ def test_tools_print_error_and_exit_2_on_bad_input(tmp_path, tiny_sequence, caps
 
 
 def test_run_cli_keeps_the_traceback_of_unexpected_errors(capsys, monkeypatch):
-    from ctrl_plugin.data import read_sequence
+    from ctrl_plugin.sequences import read_sequence
 
     def ours(argv):
         read_sequence('/nonexistent/sequence')

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from mmdet3d.registry import DATASETS
 
-from ctrl_plugin.data import read_sequence, write_sequence
-from ctrl_plugin.detection import SimulatedDetector
 from ctrl_plugin.evaluation.functional.eval_set import (
     detections_eval_set,
     gt_eval_set,
     trackset_eval_set,
 )
+from ctrl_plugin.sequences import read_sequence, write_sequence
+from ctrl_plugin.simulation import SimulatedDetector
 from ctrl_plugin.structures import (
     FrameDetections,
     SequenceDetections,
@@ -22,7 +22,7 @@ from ctrl_plugin.structures import (
     TrackSet,
     check_detections_match,
 )
-from ctrl_plugin.trackdata import TrackDatabase, build_sequence_track_data
+from ctrl_plugin.track_database import TrackDatabase, build_sequence_track_data
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
 from ctrl_plugin.utils.io import read_npz
 from tests.conftest import load_tool, make_frames
@@ -162,7 +162,7 @@ def test_damaged_npz_is_named(tmp_path, damage):
 
 
 def test_pandaset_damage_is_named(tmp_path):
-    from ctrl_plugin.data import PandaSetReader
+    from ctrl_plugin.sequences import PandaSetReader
     from tests.conftest import PANDASET_DIR
     if not (PANDASET_DIR / 'poses.npz').is_file():
         pytest.skip('PandaSet sequence not available')

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import write_sequence
+from ctrl_plugin.sequences import write_sequence
 from ctrl_plugin.structures import FrameDetections, SequenceDetections
 from ctrl_plugin.tracking import track_sequence
 from tests.conftest import load_tool, make_frames

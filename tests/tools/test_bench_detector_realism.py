@@ -1,11 +1,11 @@
 """benchmarks/bench_detector_realism.py: the real detector meets its own targets; the script
 runs on a small sequence and exits 1 when targets are missed."""
-from ctrl_plugin.data import write_sequence
 from ctrl_plugin.evaluation.functional.detector_errors import (
     COMPONENTS,
     ClassErrorStats,
     ComponentStats,
 )
+from ctrl_plugin.sequences import write_sequence
 
 from ..conftest import load_tool, make_frames
 

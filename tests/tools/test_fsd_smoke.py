@@ -10,7 +10,7 @@ from mmdet3d.registry import MODELS
 from mmengine.config import Config
 from mmengine.registry import init_default_scope
 
-from ctrl_plugin.data import write_sequence
+from ctrl_plugin.sequences import write_sequence
 from tests.conftest import load_tool, make_frames
 
 REPO = Path(__file__).resolve().parents[2]

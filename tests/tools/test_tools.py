@@ -4,9 +4,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import read_sequence
+from ctrl_plugin.sequences import read_sequence
 from tests.conftest import load_tool
-from tests.data.test_waymo_infos import write_waymo
+from tests.sequences.test_waymo_infos import write_waymo
 
 TOOLS = Path(__file__).resolve().parents[2] / 'tools'
 
@@ -83,7 +83,7 @@ def test_synth_simulate_evaluate_chain(tmp_path, capsys):
 def test_rescore_tracks_fit_apply_crossfit(tmp_path, capsys):
     """The rescoring CLI: fit on tracks with GT, apply without GT, cross-fit the training
     tracks (each sequence rescored by a model that did not see it)."""
-    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.sequences import write_sequence
     from ctrl_plugin.structures import FrameDetections, SequenceDetections, TrackSet
     from ctrl_plugin.tracking import track_sequence
     from tests.conftest import make_frames
@@ -143,7 +143,7 @@ def test_gt_classes_are_mapped_by_name(tmp_path):
     a GT label outside its class list is refused, naming the frame and instance."""
     import json
 
-    from ctrl_plugin.data import write_sequence
+    from ctrl_plugin.sequences import write_sequence
     from ctrl_plugin.structures import FrameDetections, GTInstances, SequenceDetections
     from tests.conftest import make_frames
     frames = [f._replace(gt=GTInstances(f.gt.bboxes_3d, [1], f.gt.track_ids,

@@ -6,8 +6,8 @@ from mmdet3d.registry import HOOKS
 from mmdet3d.structures import Det3DDataSample, LiDARInstance3DBoxes
 from mmengine.structures import InstanceData
 
-from ctrl_plugin.data import write_sequence
-from ctrl_plugin.detection import SimulatedDetector
+from ctrl_plugin.sequences import write_sequence
+from ctrl_plugin.simulation import SimulatedDetector
 from ctrl_plugin.structures import TrackSet
 from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
 from tests.conftest import load_tool, make_frames

@@ -1,5 +1,5 @@
 """``LoadNeighbourFrames``: the offline detector's multi-frame input (a thin adapter over
-:mod:`ctrl_plugin.data.neighbour_frames`)."""
+:mod:`ctrl_plugin.sequences.neighbour_frames`)."""
 from typing import Optional, Sequence, Union
 
 import numpy as np
@@ -7,7 +7,7 @@ from mmcv.transforms import BaseTransform
 from mmdet3d.registry import TRANSFORMS
 from mmdet3d.structures.points import LiDARPoints
 
-from ...data.neighbour_frames import frame_dropout, to_key_frame
+from ...sequences.neighbour_frames import frame_dropout, to_key_frame
 
 
 @TRANSFORMS.register_module()

@@ -35,7 +35,8 @@ Documented limits (not targets): the official op computes IoU and heading accura
 float32 and quantises IoU, so boxes within ~1e-6 of an IoU threshold, exact ties between
 duplicate predictions may go either way.
 
-Classes are indices into ``('Car', 'Pedestrian', 'Cyclist')``; Waymo calls class 0 VEHICLE.
+Classes are indices into :data:`~ctrl_plugin.structures.DEFAULT_CLASSES`; Waymo calls class 0
+VEHICLE.
 """
 import math
 from dataclasses import dataclass, field

@@ -9,7 +9,7 @@ from mmdet3d.registry import METRICS
 from mmengine.evaluator import BaseMetric
 from mmengine.logging import print_log
 
-from ...data import list_sequences, read_sequence
+from ...sequences import list_sequences, read_sequence
 from ...structures import Track, TrackSet
 from ...utils.arrays import to_numpy
 from ..functional import CLASSES, evaluate_all, gt_eval_set, trackset_eval_set

@@ -3,7 +3,7 @@ import os
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import FrameData, list_sequences, read_sequence, write_sequence
+from ctrl_plugin.sequences import FrameData, list_sequences, read_sequence, write_sequence
 from tests.conftest import make_frames
 
 

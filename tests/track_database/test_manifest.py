@@ -5,7 +5,7 @@ import pytest
 def test_corrupt_manifest_is_named(tmp_path):
     from mmdet3d.registry import DATASETS
 
-    from ctrl_plugin.trackdata import read_manifest
+    from ctrl_plugin.track_database import read_manifest
     bad = tmp_path / 'manifest.json'
     bad.write_text('{"sequences": [')
     with pytest.raises(ValueError, match=f'manifest {bad}: not valid JSON'):

@@ -2,28 +2,28 @@
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import read_sequence
-from ctrl_plugin.data.synthetic import (
-    PRESETS,
+from ctrl_plugin.geometry import count_points_in_boxes
+from ctrl_plugin.sequences import read_sequence
+from ctrl_plugin.simulation import (
+    WORLD_PRESETS,
     World,
     WorldConfig,
     generate_frames,
     generate_split,
     shapes,
 )
-from ctrl_plugin.geometry import count_points_in_boxes
 
 
 @pytest.fixture(scope='module')
 def tiny_frames():
-    return list(generate_frames(0, PRESETS['tiny']))
+    return list(generate_frames(0, WORLD_PRESETS['tiny']))
 
 
 def test_deterministic_by_seed(tiny_frames):
-    again = list(generate_frames(0, PRESETS['tiny']))
+    again = list(generate_frames(0, WORLD_PRESETS['tiny']))
     np.testing.assert_array_equal(again[7].points, tiny_frames[7].points)
     np.testing.assert_array_equal(again[7].gt.bboxes_3d, tiny_frames[7].gt.bboxes_3d)
-    other = next(iter(generate_frames(1, PRESETS['tiny'])))
+    other = next(iter(generate_frames(1, WORLD_PRESETS['tiny'])))
     assert other.points.shape != tiny_frames[0].points.shape or not np.array_equal(
         other.points, tiny_frames[0].points)
 
@@ -88,15 +88,15 @@ def test_generate_split_caches(tmp_path):
 
 def test_presets_have_disjoint_seeds():
     import itertools
-    for name, cfg in PRESETS.items():
+    for name, cfg in WORLD_PRESETS.items():
         for (a, sa), (b, sb) in itertools.combinations(cfg.splits.items(), 2):
             assert not set(sa) & set(sb), f'{name}: splits {a} and {b} share seeds'
-    assert {'train', 'val', 'test'} <= set(PRESETS['bench'].splits)
+    assert {'train', 'val', 'test'} <= set(WORLD_PRESETS['bench'].splits)
 
 
 def test_cache_is_invalidated_by_another_configuration(tmp_path, capsys):
-    from ctrl_plugin.data import read_sequence
-    from ctrl_plugin.data.synthetic import config_hash, generate_split
+    from ctrl_plugin.sequences import read_sequence
+    from ctrl_plugin.simulation import config_hash, generate_split
     out = generate_split(str(tmp_path), 'tiny', ['val'], num_frames=2, progress=False)
     path = out['val'][0]
     assert len(read_sequence(path)) == 2
@@ -105,16 +105,16 @@ def test_cache_is_invalidated_by_another_configuration(tmp_path, capsys):
     generate_split(str(tmp_path), 'tiny', ['val'], num_frames=3, progress=False)
     assert 'another configuration' in capsys.readouterr().out
     assert len(read_sequence(path)) == 3
-    assert config_hash(PRESETS['bench']) != config_hash(PRESETS['bench_v1'])
-    assert PRESETS['bench_v1'].world.clutter_reflectivity is None
-    assert PRESETS['bench_v1'].splits == PRESETS['bench'].splits
+    assert config_hash(WORLD_PRESETS['bench']) != config_hash(WORLD_PRESETS['bench_v1'])
+    assert WORLD_PRESETS['bench_v1'].world.clutter_reflectivity is None
+    assert WORLD_PRESETS['bench_v1'].splits == WORLD_PRESETS['bench'].splits
 
 
 def test_clutter_reflectivity_is_drawn_per_object_without_changing_the_scene():
     from dataclasses import replace
 
-    from ctrl_plugin.data.synthetic import World
-    cfg = PRESETS['tiny'].world
+    from ctrl_plugin.simulation import World
+    cfg = WORLD_PRESETS['tiny'].world
     new, old = World(5, cfg), World(5, replace(cfg, clutter_reflectivity=None))
     assert [(o.x, o.y) for o in new.statics] == [(o.x, o.y) for o in old.statics]
     assert len({o.reflectivity for o in old.statics}) <= 3  # one constant per kind
@@ -125,8 +125,8 @@ def test_clutter_reflectivity_is_drawn_per_object_without_changing_the_scene():
 def test_fast_crossers_are_added_to_the_same_world():
     from dataclasses import replace
 
-    from ctrl_plugin.data.synthetic import config_hash
-    cfg = PRESETS['tiny'].world
+    from ctrl_plugin.simulation import config_hash
+    cfg = WORLD_PRESETS['tiny'].world
     plain, crossing = World(5, cfg), World(5, replace(cfg, num_fast_crossers=4))
     n = len(plain.agents)
     assert len(crossing.agents) == n + 4
@@ -140,6 +140,6 @@ def test_fast_crossers_are_added_to_the_same_world():
         motion = np.arctan2(np.diff(agent.y[on]), np.diff(agent.x[on]))  # heading = motion
         assert np.allclose(np.cos(motion - agent.yaw[on][:-1]), 1.0, atol=1e-6)
     # the caches of worlds without crossers stay valid
-    assert config_hash(PRESETS['bench']) == config_hash(replace(
-        PRESETS['bench'], world=replace(PRESETS['bench'].world, num_fast_crossers=0)))
-    assert config_hash(PRESETS['bench_crossing']) != config_hash(PRESETS['bench'])
+    assert config_hash(WORLD_PRESETS['bench']) == config_hash(replace(
+        WORLD_PRESETS['bench'], world=replace(WORLD_PRESETS['bench'].world, num_fast_crossers=0)))
+    assert config_hash(WORLD_PRESETS['bench_crossing']) != config_hash(WORLD_PRESETS['bench'])

@@ -17,7 +17,7 @@ import numpy as np
 from ..geometry import point_box_pairs, transform_boxes, world_to_ego_boxes
 from ..geometry.transforms import ego_to_world_boxes, invert_pose
 from ..structures import DEFAULT_CLASSES, Sequence, TrackSet, check_trackset_match
-from .track_database import TIME_ENCODING_SCALE
+from .database import TIME_ENCODING_SCALE
 
 CLASS_NAMES = DEFAULT_CLASSES
 

@@ -1,6 +1,6 @@
 """Synthetic sequences in the project's format: scenario → LiDAR scans + GT, per frame.
 
-``generate_frames(seed)`` yields :class:`~ctrl_plugin.data.FrameData` (ego-frame points
+``generate_frames(seed)`` yields :class:`~ctrl_plugin.sequences.FrameData` (ego-frame points
 ``x, y, z, intensity, ring`` and GT boxes of every active agent within ``gt_range`` metres,
 with ``num_lidar_pts`` = returns inside the box, as Waymo counts them). ``generate_split`` writes
 whole presets with a progress bar, skipping sequences already on disk (the cache).
@@ -25,18 +25,19 @@ from typing import Dict, Iterator, List, Optional
 
 import numpy as np
 
-from ...geometry import count_points_in_boxes, world_to_ego_boxes
-from ...structures import DEFAULT_CLASSES, GTInstances
-from ..sequence_format import (
+from ..geometry import count_points_in_boxes, world_to_ego_boxes
+from ..sequences.sequence_format import (
     INFO_FILE,
     FrameData,
     list_sequences,
     read_sequence,
     write_sequence,
 )
+from ..structures import DEFAULT_CLASSES, GTInstances
 from . import shapes
 from .lidar import LidarConfig, scan
-from .world import World, WorldConfig
+from .scene import WorldConfig
+from .world import World
 
 POINT_COLUMNS = ['x', 'y', 'z', 'intensity', 'ring']
 CLASSES = DEFAULT_CLASSES

@@ -1,4 +1,6 @@
-"""Sequence readers and writers: the project's own format, mmdet3d Waymo infos, PandaSet."""
+"""Sequence I/O: the project's own format, readers of mmdet3d Waymo infos and PandaSet,
+neighbour frames, statistics, and the reader of mmdet3d prediction dumps."""
+from .mmdet3d_results import detections_from_results
 from .pandaset import PANDASET_LABEL_MAP, PandaSetReader
 from .sequence_format import (
                               FrameData,
@@ -12,4 +14,4 @@ from .waymo_infos import read_waymo_infos
 
 __all__ = ['PANDASET_LABEL_MAP', 'PandaSetReader', 'FrameData', 'list_sequences',
            'read_sequence', 'read_sequences', 'write_sequence', 'write_sequence_index',
-           'read_waymo_infos']
+           'read_waymo_infos', 'detections_from_results']

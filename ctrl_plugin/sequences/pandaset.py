@@ -122,7 +122,7 @@ class PandaSetReader:
 
     @property
     def metainfo(self) -> dict:
-        """Sequence metainfo for :func:`~ctrl_plugin.data.write_sequence`."""
+        """Sequence metainfo for :func:`~ctrl_plugin.sequences.write_sequence`."""
         return dict(classes=list(self.classes), point_columns=PANDASET_POINT_COLUMNS,
                     source='pandaset', source_dir=os.path.abspath(self.seq_dir),
                     attribution=PANDASET_ATTRIBUTION, label_map=PANDASET_LABEL_MAP)

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from mmdet3d.registry import DATASETS
 
-from ctrl_plugin.data import write_sequence
 from ctrl_plugin.datasets.transforms import collate_tracks
 from ctrl_plugin.geometry import (
     expand_boxes,
@@ -13,8 +12,9 @@ from ctrl_plugin.geometry import (
     world_to_ego_boxes,
 )
 from ctrl_plugin.geometry.transforms import invert_pose
+from ctrl_plugin.sequences import write_sequence
 from ctrl_plugin.structures import SequenceDetections, TrackSet
-from ctrl_plugin.trackdata import TrackDatabase, build_sequence_track_data, write_database
+from ctrl_plugin.track_database import TrackDatabase, build_sequence_track_data, write_database
 from ctrl_plugin.tracking import track_sequence
 from tests.conftest import load_tool, make_frames
 

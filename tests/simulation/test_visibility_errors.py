@@ -5,16 +5,16 @@ import math
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import FrameData, write_sequence
-from ctrl_plugin.detection import DEFAULT_PRESET, PRESETS, SimulatedDetector
-from ctrl_plugin.detection.visibility_errors import (
+from ctrl_plugin.geometry import yaw_pose
+from ctrl_plugin.sequences import FrameData, write_sequence
+from ctrl_plugin.simulation import DEFAULT_PRESET, DETECTOR_PRESETS, SimulatedDetector
+from ctrl_plugin.simulation.visibility_errors import (
     VisibilityErrorModel,
     box_visibility,
     latent_quality,
     new_track_state,
     perturb_box,
 )
-from ctrl_plugin.geometry import yaw_pose
 from ctrl_plugin.structures import GTInstances
 
 QUIET = VisibilityErrorModel(pull=(0.0, 0.0), extent_gain=(0.0, 0.0), bias_centre=(0.0, 0.0),
@@ -26,9 +26,9 @@ QUIET = VisibilityErrorModel(pull=(0.0, 0.0), extent_gain=(0.0, 0.0), bias_centr
 
 def test_v3_is_the_default_preset_and_v2_is_kept():
     assert DEFAULT_PRESET == 'waymo_offline_v3'
-    assert PRESETS['waymo_offline_v3'].visibility is not None
-    assert PRESETS['waymo_offline_v2'].visibility is None
-    assert PRESETS['waymo_offline'].visibility is None
+    assert DETECTOR_PRESETS['waymo_offline_v3'].visibility is not None
+    assert DETECTOR_PRESETS['waymo_offline_v2'].visibility is None
+    assert DETECTOR_PRESETS['waymo_offline'].visibility is None
 
 
 def test_box_visibility_of_a_rear_face():
@@ -91,7 +91,7 @@ def seen_from_behind(tmp_path, n_frames=30):
 
 def test_v3_detector_pulls_a_car_seen_from_behind_towards_the_sensor(tmp_path):
     seq = seen_from_behind(tmp_path)
-    cfg = dataclasses.replace(PRESETS['waymo_offline_v3'], fp_per_frame=0.0,
+    cfg = dataclasses.replace(DETECTOR_PRESETS['waymo_offline_v3'], fp_per_frame=0.0,
                               duplicate_prob=0.0, persistent=None)
     a = SimulatedDetector(config=cfg, seed=2).detect_sequence(seq)
     b = SimulatedDetector(config=cfg, seed=2).detect_sequence(seq)

@@ -7,7 +7,7 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from ...geometry import bev_iou
+from ..geometry import bev_iou
 
 #: car following: bumper-to-bumper gap kept at standstill (m), time gap (s), largest
 #: acceleration (m/s²); braking is not bounded (the gap rule brakes smoothly)

@@ -3,8 +3,8 @@ import mmengine
 import numpy as np
 import pytest
 
-from ctrl_plugin.data import read_waymo_infos, write_sequence_index
 from ctrl_plugin.geometry import yaw_pose
+from ctrl_plugin.sequences import read_waymo_infos, write_sequence_index
 
 
 def write_waymo(tmp_path, contexts=('ctx_a', 'ctx_b'), frames=3, shuffle=True):

@@ -1,8 +1,8 @@
 """PandaSet seq 002 (shared/data, CC BY 4.0 + PandaSet terms); skipped when absent."""
 import numpy as np
 
-from ctrl_plugin.data.statistics import sequence_statistics
 from ctrl_plugin.geometry import count_points_in_boxes
+from ctrl_plugin.sequences.statistics import sequence_statistics
 from tests.conftest import requires_pandaset
 
 
@@ -46,7 +46,7 @@ def test_sequence_without_cuboids_is_unlabelled(tmp_path):
     with GT None in every frame, points and poses as with the cuboids."""
     import os
 
-    from ctrl_plugin.data import PandaSetReader
+    from ctrl_plugin.sequences import PandaSetReader
     from tests.conftest import PANDASET_DIR
     copy = tmp_path / 'pandaset_002'
     copy.mkdir()

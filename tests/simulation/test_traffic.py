@@ -2,14 +2,13 @@
 import numpy as np
 import pytest
 
-from ctrl_plugin.data.synthetic import PRESETS
-from ctrl_plugin.data.synthetic.traffic import (
+from ctrl_plugin.simulation import WORLD_PRESETS, World, WorldConfig
+from ctrl_plugin.simulation.traffic import (
     FOLLOW_MIN_GAP,
     Leader,
     follow_leader,
     vehicle_overlaps,
 )
-from ctrl_plugin.data.synthetic.world import World, WorldConfig
 
 
 def overlap_share(world: World, min_iou: float) -> tuple:
@@ -47,7 +46,7 @@ def test_follower_ignores_a_leader_out_of_its_lane():
 def test_bench_world_has_no_vehicle_overlaps(seed):
     # the bench val worlds (agents only, no LiDAR): < 0.1 % of the vehicle boxes overlap
     # another vehicle at BEV IoU > 0.1
-    world = World(seed, PRESETS['bench'].world)
+    world = World(seed, WORLD_PRESETS['bench'].world)
     hit, total = overlap_share(world, 0.1)
     assert total > 5000
     assert hit / total < 0.001
@@ -55,7 +54,7 @@ def test_bench_world_has_no_vehicle_overlaps(seed):
 
 def test_world_without_car_following_has_overlaps():
     # the old world (v2 bench) across the four val seeds: cars drive through each other
-    hits = [overlap_share(World(s, PRESETS['bench_v2'].world), 0.1) for s in
+    hits = [overlap_share(World(s, WORLD_PRESETS['bench_v2'].world), 0.1) for s in
             (1001, 1002, 1003, 1004)]
     share = sum(h for h, _ in hits) / sum(t for _, t in hits)
     assert share > 0.01
@@ -76,9 +75,9 @@ def test_fast_traffic_speeds_and_the_ego_is_never_hit():
     (its own lane is a platoon at its speed) and no two vehicles overlap."""
     from dataclasses import replace
 
-    from ctrl_plugin.data.synthetic import config_hash
-    from ctrl_plugin.data.synthetic.world import FAST_ONCOMING, FAST_OVERTAKING
-    cfg = replace(PRESETS['bench_fast'].world, num_frames=100)
+    from ctrl_plugin.simulation import config_hash
+    from ctrl_plugin.simulation.traffic import FAST_ONCOMING, FAST_OVERTAKING
+    cfg = replace(WORLD_PRESETS['bench_fast'].world, num_frames=100)
     world = World(1001, cfg)
     dt, ego = cfg.dt, world.ego_xy
     speeds = {}
@@ -102,6 +101,6 @@ def test_fast_traffic_speeds_and_the_ego_is_never_hit():
     hit, total = overlap_share(world, 0.1)
     assert total > 1000 and hit == 0
     # the caches of the other presets stay valid: fast_traffic off is left out of the hash
-    assert config_hash(PRESETS['bench']) == config_hash(replace(
-        PRESETS['bench'], world=replace(PRESETS['bench'].world, fast_traffic=False)))
-    assert config_hash(PRESETS['bench_fast']) != config_hash(PRESETS['bench'])
+    assert config_hash(WORLD_PRESETS['bench']) == config_hash(replace(
+        WORLD_PRESETS['bench'], world=replace(WORLD_PRESETS['bench'].world, fast_traffic=False)))
+    assert config_hash(WORLD_PRESETS['bench_fast']) != config_hash(WORLD_PRESETS['bench'])

@@ -2,14 +2,14 @@ import numpy as np
 import pytest
 import torch
 
-from ctrl_plugin.data import FrameData, write_sequence
-from ctrl_plugin.detection import (
+from ctrl_plugin.geometry import iou_3d, yaw_pose
+from ctrl_plugin.sequences import FrameData, write_sequence
+from ctrl_plugin.sequences.mmdet3d_results import detections_from_results
+from ctrl_plugin.simulation import (
     ClassErrorModel,
     SimulatedDetector,
     SimulatedDetectorConfig,
-    detections_from_results,
 )
-from ctrl_plugin.geometry import iou_3d, yaw_pose
 from ctrl_plugin.structures import GTInstances, SequenceDetections
 
 
@@ -132,8 +132,8 @@ def clutter_sequence(tmp_path, n_frames=30):
 
 
 def test_persistent_false_positives_stay_on_their_site(tmp_path):
-    from ctrl_plugin.detection import PRESETS, PersistentClutterConfig
     from ctrl_plugin.geometry import ego_to_world_boxes
+    from ctrl_plugin.simulation import DETECTOR_PRESETS, PersistentClutterConfig
     seq = clutter_sequence(tmp_path)
     pc = PersistentClutterConfig(rate=3.0, stride=10, on_run=1e6, off_run=1.0,
                                  class_probs=(0.0, 1.0, 0.0))
@@ -150,14 +150,14 @@ def test_persistent_false_positives_stay_on_their_site(tmp_path):
     scores = np.concatenate([f.scores for f in dets.frames])
     assert ((scores > 0) & (scores < 1)).all()
     # v1 is unchanged: fresh FPs only, Beta scores
-    assert PRESETS['waymo_offline'].persistent is None
-    assert PRESETS['waymo_offline'].fp_quality_beta is None
-    assert PRESETS['waymo_offline_v2'].persistent is not None
+    assert DETECTOR_PRESETS['waymo_offline'].persistent is None
+    assert DETECTOR_PRESETS['waymo_offline'].fp_quality_beta is None
+    assert DETECTOR_PRESETS['waymo_offline_v2'].persistent is not None
 
 
 def test_site_chains_have_the_configured_run_lengths():
-    from ctrl_plugin.detection import PersistentClutterConfig
-    from ctrl_plugin.detection.persistent_clutter import initial_state, step_state
+    from ctrl_plugin.simulation import PersistentClutterConfig
+    from ctrl_plugin.simulation.persistent_clutter import initial_state, step_state
     pc = PersistentClutterConfig(on_run=10.0, off_run=5.0)
     rng = np.random.default_rng(0)
     state = initial_state(2000, pc, rng)

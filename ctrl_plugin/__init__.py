@@ -27,7 +27,6 @@ from .evaluation import WaymoStyleMetric  # noqa: E402
 from .tracking import BidirectionalImmortalTracker, BidirectionalTrackingHook  # noqa: E402
 from .version import __version__  # noqa: E402
 
-
 __all__ = ['compat', 'datasets', 'engine', 'evaluation', 'geometry', 'models', 'postprocess',
            'sequences', 'simulation', 'structures', 'track_database', 'tracking',
            'visualization', 'SequenceFrameDataset',

@@ -43,7 +43,7 @@ def _peak_gib() -> float:
 
 def _cfg(config: str, seq_root: str, frame_interval: int, options: dict = None):
     from ctrl_plugin.apis import load_config
-    from ctrl_plugin.apis.config import without_hooks
+    from ctrl_plugin.apis.runner import without_hooks
     cfg = load_config(config)
     if options:
         cfg.merge_from_dict(options)
@@ -62,7 +62,7 @@ def predict_frames(config: str, checkpoint: str, seq_root: str, frame_interval: 
     frame, through mmengine's test loop and ``DumpResults``."""
     import mmengine
 
-    from ctrl_plugin.apis.config import run_test_loop
+    from ctrl_plugin.apis.runner import run_test_loop
     from ctrl_plugin.sequences.mmdet3d_results import detections_from_results
     cfg = _cfg(config, seq_root, frame_interval, options)
     with tempfile.TemporaryDirectory() as tmp:

@@ -76,7 +76,7 @@ def _build(config: str, checkpoint: str, manifest: str):
     from mmengine.registry import init_default_scope
     from mmengine.runner import load_checkpoint
 
-    from ctrl_plugin.apis.config import load_config
+    from ctrl_plugin.apis.runner import load_config
     cfg = load_config(config)
     init_default_scope('mmdet3d')
     model = MODELS.build(cfg.model)

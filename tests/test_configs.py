@@ -84,12 +84,12 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, 
     if 'detector' in cfg and 'tracker' in cfg:  # an auto-labelling config: every stage builds
         from mmdet3d.registry import TASK_UTILS
 
-        from ctrl_plugin.apis.autolabel_stages import check_detector_cfg
+        from ctrl_plugin.apis.autolabel import build_detector_source
         det = dict(cfg.detector)
         if det['type'] == 'mmdet3d' and str(det.get('config')).startswith('path/to/'):
             # the user's own detector (a placeholder): checked with a stand-in config
             det['config'] = str(CONFIG_DIR / 'smoke' / 'fsd_smoke.py')
-        check_detector_cfg(det)
+        assert build_detector_source(det).name == det['type']
         TASK_UTILS.build(cfg.tracker)
         for step in cfg.postprocess:
             TASK_UTILS.build(step)

@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     from mmengine.dist import get_dist_info
 
     import ctrl_plugin  # noqa: F401  (registers the tracker)
-    from ctrl_plugin.apis.config import init_distributed
+    from ctrl_plugin.apis.runner import init_distributed
     init_distributed(args.launcher)
     rank, world = get_dist_info()
     names = sorted(f[:-4] for f in os.listdir(args.detections) if f.endswith('.npz'))

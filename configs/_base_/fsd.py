@@ -1,4 +1,4 @@
-# FSD, CTRL's offline base detector (shared/FSD.md), on sequences in the project's format
+# FSD, CTRL's offline base detector (docs/design.md "FSD"), on sequences in the project's format
 # (synthetic, PandaSet, converted Waymo) with past + future frames. The model numbers are the
 # released fsd_waymoD1_1x ones (the module defaults); children state what they change.
 # Geometry and the point layout are declared once here; configs/fsd/* inherit this file

@@ -8,7 +8,8 @@
 # detector: give --train-root with labelled sequences and a refiner checkpoint path).
 _base_ = ['../_base_/autolabel.py']
 
-detector = dict(type='mmdet3d', config='path/to/your_detector_config.py',
+detector = dict(_delete_=True, type='mmdet3d',
+                config='path/to/your_detector_config.py',
                 checkpoint='path/to/your_detector.pth')
 proposals = dict(rescorer=None, smoothing_window=5)
 refiner = dict(config=None)

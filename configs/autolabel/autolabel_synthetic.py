@@ -9,12 +9,9 @@ models = 'work_dirs/main/models'
 proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
                checkpoint=f'{models}/refiner.pth', tta=True)
-# Track TTA on, empty-box removal on, automatic TCO off — the choice on bench val with
-# detector v3 (the same refiner checkpoint each time; docs/results.md): TTA
-# +0.05 / +0.08 / −0.02 refined L2 APH (Car / Ped / Cyc) for 100 s more per 800 frames;
-# automatic TCO −0.85 vehicle L2 APH and −1.87 vehicle strict L2 AP (cyclists +0.24 / +0.62)
-# for about 13 min per 800 frames (2 shared cores). The base's list
-# (configs/_base_/autolabel.py) turns TCO back on.
+# Track TTA on, empty-box removal on, automatic TCO off: the choices made on bench val
+# (docs/results.md, "Choices on val"; automatic TCO moves the accurate vehicle boxes by the
+# registration's bias). The base's list (configs/_base_/autolabel.py) turns TCO back on.
 postprocess = [dict(type='EmptyBoxRemover', min_points=1)]
 # labels at an operating point: the main job labels bench val first, which chooses the
 # per-class thresholds (best MOTA) and writes them beside the models; test and PandaSet 002

@@ -1,4 +1,4 @@
-# FSD on the synthetic bench, sized to train on 2 CPU cores (tools/run_main.sh, README).
+# FSD on the synthetic bench, sized to train on 2 CPU cores (docs/usage.md, "FSD").
 # Reductions against the Waymo 9-frame config (configs/fsd/fsd_waymo_9f.py), each for CPU time:
 # * points: the 4 stored columns x, y, z, intensity (+ time); 0.2 m mean down-sampling of the
 #   9 merged frames instead of 5 cm (about 4x fewer points);
@@ -8,7 +8,7 @@
 #   3 RoI blocks instead of 6; 128 sampled RoIs per frame instead of 256;
 # * foreground warm-up 200 iterations of top-k, buffer over 300 (FSD 4000 / 8000);
 # * schedule: 2 epochs of every 2nd bench train frame, 2 frames per step = 800 steps
-#   (about 35 min on 2 cores; FSD: 12 epochs of all Waymo frames at 16 per step).
+#   (FSD: 12 epochs of all Waymo frames at 16 per step).
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 data_root = 'data/synthetic/bench/'

@@ -1,4 +1,4 @@
-# FSD as released (tusen-ai/SST fsd_waymoD1_1x, shared/FSD.md §0): one frame, x, y, z,
+# FSD as released (tusen-ai/SST fsd_waymoD1_1x, docs/design.md "FSD"): one frame, x, y, z,
 # tanh(intensity), tanh(elongation); 24,309,625 parameters (tests/models/test_fsd.py checks it).
 # The reference point of the offline 9-frame config (configs/fsd/fsd_waymo_9f.py).
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']

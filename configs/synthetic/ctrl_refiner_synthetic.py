@@ -1,13 +1,11 @@
-# The refiner sized for the synthetic bench on 2 CPU cores (the main job trains it in about
-# 8 min, see README): smaller channels, 0.4 m voxels, <= 4096 points per track and 64 per
-# proposal, and our TrackTemporalContext in the head. Training uses the tracks with >= 5
-# observed proposals plus 30 % of the others (the negatives the classifier must learn to
-# reject), 3 epochs (6 epochs, two seeds each, gained < 0.4 L2 APH on bench val with
-# detector v3; docs/results.md). Recipe chosen on bench val with detector v2:
-# the proposals are the smoothed + rescored tracks (benchmarks/run_all_stages.sh
-# PROPOSALS=smoothed_rescored; the main job trains it the same way through tools/autolabel.py
-# --train-root), so the jitter is a quarter of the paper's, and the output score keeps part
-# of the proposal's score: s_refined^0.7 * s_proposal^0.3 (score_fusion; 1.0 = the paper).
+# The refiner sized for the synthetic bench on 2 CPU cores: smaller channels, 0.4 m voxels,
+# <= 4096 points per track and 64 per proposal, and our TrackTemporalContext in the head.
+# Training uses the tracks with >= 5 observed proposals plus 30 % of the others (the negatives
+# the classifier must learn to reject), 3 epochs (the schedule study is in docs/results.md,
+# "Choices on val"). Its proposals are the smoothed + rescored tracks (the main job trains it
+# on them through tools/autolabel.py --train-root), so the jitter is a quarter of the paper's,
+# and the output score keeps part of the proposal's: s_refined^0.7 * s_proposal^0.3
+# (score_fusion; 1.0 = the paper).
 _base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']
 
 max_points_per_track = 4096

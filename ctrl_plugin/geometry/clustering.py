@@ -1,4 +1,4 @@
-"""Connected components of the BEV radius graph (FSD's instance grouping, shared/FSD.md §2.6).
+"""Connected components of the BEV radius graph (FSD's instance grouping, docs/design.md "FSD").
 
 Points ``xy (N, 2)`` (metres, any one frame) with a sample index ``batch (N,)`` int64; two
 points are linked when they belong to the same sample and their BEV distance is **strictly**

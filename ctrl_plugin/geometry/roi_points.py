@@ -1,5 +1,5 @@
 """Points inside enlarged RoIs with their RoI-frame geometry (FSD's second-stage point
-gathering, the CPU-and-CUDA replacement of TorchEx ``dynamic_point_pool``; shared/FSD.md §2.9).
+gathering, the CPU-and-CUDA replacement of TorchEx ``dynamic_point_pool``; docs/design.md "FSD").
 
 Frames and units: points ``xyz (P, 3)`` and RoIs ``(R, 7)`` LiDAR boxes ``(x, y, z_bottom, l,
 w, h, yaw)`` in one (ego) frame, metres / radians; ``point_batch (P,)`` and ``roi_batch (R,)``

@@ -64,7 +64,7 @@ class TCOSettings:
             sensor's rings, not on the object, and pulls ICP along with the ego.
         xy_margin: metres added to the box length and width to crop a shape (paper: 0, the
             height only; a margin keeps the parts of the object that a shifted box cuts off,
-            which otherwise pull ICP towards the box — chosen on val, see README).
+            which otherwise pull ICP towards the box).
         max_correspondence: ICP and optimisation correspondence distance, metres (paper 2).
         icp_iterations: ICP iterations per edge (at most).
         icp_tolerance: ICP stops when fitness and RMSE change by less than this (relative).

@@ -1,5 +1,5 @@
 """Past and future frames around a key frame (the offline detector's input, CTRL §4.1; spec in
-``shared/FSD.md`` §6.3). Pure numpy, no registry.
+docs/design.md "FSD"). Pure numpy, no registry.
 
 Frames: every neighbour's points are moved from its own ego frame into the **key frame's ego
 frame** with ``inv(ego2world_key) · ego2world_neighbour`` (metres) and get a signed time channel
@@ -45,7 +45,7 @@ def to_key_frame(points: np.ndarray, ego2world: np.ndarray, key_ego2world: np.nd
 def frame_dropout(count: int, rng: np.random.Generator, prob: float = 0.2,
                   fraction: float = 0.5) -> np.ndarray:
     """Which of ``count`` neighbours to keep (``(count,)`` bool): with probability ``prob`` a
-    random ``round(fraction · count)`` of them are dropped (the rule of shared/FSD.md §6.3:
+    random ``round(fraction · count)`` of them are dropped (the rule of docs/design.md "FSD":
     p = 0.2, half of the 8 neighbours); the key frame is not among them (never dropped)."""
     keep = np.ones(count, bool)
     if count and prob > 0 and rng.random() < prob:

@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from ctrl_plugin.apis import AutoLabeler
-from ctrl_plugin.apis.autolabel_training import stale_models
+from ctrl_plugin.apis.autolabel.training import stale_models
 from ctrl_plugin.postprocess import TrackRescorer, track_labels
 from ctrl_plugin.structures import SequenceDetections, TrackSet
 from tests.apis.test_autolabel import config

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ctrl_plugin.apis import AutoLabeler
-from ctrl_plugin.apis.operating_point import (
+from ctrl_plugin.apis.autolabel.operating_point import (
     apply_operating_point,
     read_operating_point,
 )

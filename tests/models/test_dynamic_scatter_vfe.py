@@ -38,7 +38,7 @@ def reference(vfe, points, batch):
 
 def test_parameter_count_of_fsd_waymo_setting():
     vfe = MODELS.build(dict(type='DynamicScatterVFE', in_channels=5, feat_channels=(64, 64)))
-    assert sum(p.numel() for p in vfe.parameters()) == 9152  # shared/FSD.md: VFE 9,152
+    assert sum(p.numel() for p in vfe.parameters()) == 9152  # the released FSD: VFE 9,152
 
 
 @pytest.mark.parametrize('train', [False, True])

@@ -28,7 +28,7 @@ def _model(config: str, **changes):
 def test_released_waymo_config_has_the_released_parameter_count():
     model = _model('configs/fsd/fsd_waymo_1f.py')
     count = {n: sum(p.numel() for p in m.parameters()) for n, m in model.named_children()}
-    # shared/FSD.md §8: VFE 9,152 + UNet 18,034,048 (together our voxel backbone), seg head
+    # the released FSD: VFE 9,152 + UNet 18,034,048 (together our voxel backbone), seg head
     # 27,020, SIR 158,508, cluster head 3,618,203, RoI head 2,462,694; total 24,309,625
     assert count['backbone'] == 9152 + 18034048
     assert sum(p.numel() for p in model.backbone.unet.parameters()) == 18034048

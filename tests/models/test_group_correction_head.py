@@ -12,7 +12,7 @@ from ctrl_plugin.models.heads import decode_roi_deltas, encode_roi_deltas
 
 def test_parameter_count_of_fsd():
     head = MODELS.build(dict(type='GroupCorrectionHead'))
-    assert sum(p.numel() for p in head.parameters()) == 2462694  # shared/FSD.md: 2,462,694
+    assert sum(p.numel() for p in head.parameters()) == 2462694  # the released FSD: 2,462,694
 
 
 def test_delta_round_trip_and_heading_fold():

@@ -10,7 +10,7 @@ from ctrl_plugin.models.heads import decode_cluster_boxes, encode_cluster_boxes
 
 def test_parameter_count_of_fsd():
     head = MODELS.build(dict(type='SparseClusterHead'))
-    assert sum(p.numel() for p in head.parameters()) == 3618203  # shared/FSD.md: 3,618,203
+    assert sum(p.numel() for p in head.parameters()) == 3618203  # the released FSD: 3,618,203
 
 
 def test_box_code_round_trip_for_several_yaws():

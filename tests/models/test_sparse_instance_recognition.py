@@ -10,7 +10,7 @@ def sir():
 
 
 def test_parameter_count_of_fsd():
-    assert sum(p.numel() for p in sir().parameters()) == 158508  # shared/FSD.md: 158,508
+    assert sum(p.numel() for p in sir().parameters()) == 158508  # the released FSD: 158,508
 
 
 def inputs(n=40, k=5, seed=0):

@@ -13,7 +13,7 @@ def head():
 
 
 def test_parameter_count_of_fsd():
-    assert sum(p.numel() for p in head().parameters()) == 27020  # shared/FSD.md: 27,020
+    assert sum(p.numel() for p in head().parameters()) == 27020  # the released FSD: 27,020
 
 
 def test_targets_first_box_gravity_centre_and_batches():

@@ -1,6 +1,6 @@
 """Waymo-style detection metrics: AP and APH per class, LEVEL_1 and LEVEL_2, 3D or BEV IoU.
 
-The semantics follow the official Waymo implementation (see ``shared/REFERENCE.md``):
+The semantics follow the official Waymo implementation (docs/design.md, "Evaluation"):
 
 * GT with 0 LiDAR points are dropped (``num_points == -1``, unknown, is kept).
   LEVEL_2 = ``≤ 5`` points or annotated level 2 (``EvalSet.difficulty``).

@@ -1,4 +1,4 @@
-"""``SimpleSparseUNet``: FSD's Sparse UNet (shared/FSD.md §2.3) — mmdet3d 1.x's PartA2
+"""``SimpleSparseUNet``: FSD's Sparse UNet (docs/design.md "FSD") — mmdet3d 1.x's PartA2
 ``SparseUNet`` (spconv 2 when importable, as mmdet3d selects it; CPU and CUDA) without its
 dense BEV output branch.
 
@@ -37,7 +37,7 @@ class SimpleSparseUNet(SparseUNet):
         point_cloud_range: ``(x0, y0, z0, x1, y1, z1)`` metres.
         sparse_shape: ``[Z, Y, X]`` grid (default from the two above).
         base_channels, encoder_channels, encoder_paddings, decoder_channels,
-        decoder_paddings: as mmdet3d's ``SparseUNet`` (defaults: FSD's, shared/FSD.md §2.3:
+        decoder_paddings: as mmdet3d's ``SparseUNet`` (defaults: FSD's, docs/design.md "FSD":
             channels 64 / 64 / 64 / 128 / 256, stride 16, 18,034,048 parameters at 64 in).
         norm_cfg: mmdet3d norm config (FSD: BN1d, eps 1e-3, momentum 0.01; default our
             ``AnyBN1d``, the same layer that also trains on a one-voxel batch).

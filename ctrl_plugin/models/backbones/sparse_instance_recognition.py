@@ -1,4 +1,4 @@
-"""``SparseInstanceRecognition`` (SIR): FSD's per-cluster point encoder (shared/FSD.md §2.7).
+"""``SparseInstanceRecognition`` (SIR): FSD's per-cluster point encoder (docs/design.md "FSD").
 
 Input per (class-duplicated) foreground point: ``points (N, 5)`` (x, y, z metres in the ego
 frame, then the point features), ``feats (N, F)`` (FSD: seg logits 3 + raw votes 9 + seg

@@ -1,10 +1,10 @@
-"""``FSD``: the fully sparse detector (shared/FSD.md) as an mmdet3d 1.x ``Base3DDetector`` —
+"""``FSD``: the fully sparse detector (docs/design.md "FSD") as an mmdet3d 1.x ``Base3DDetector`` —
 CTRL's offline base detector when fed past and future frames (``LoadNeighbourFrames``).
 
 Frames and units: points ``(P, C)`` per sample in the **key frame's ego frame** (metres;
 columns x, y, z, the point features, and with neighbour frames the signed time in seconds
 last); boxes LiDAR ``(x, y, z_bottom, l, w, h, yaw)`` in the same frame. Stages (each a
-registered module, shared/FSD.md §1): range filter and ``tanh`` on ``tanh_dims`` (optionally
+registered module, docs/design.md "FSD"): range filter and ``tanh`` on ``tanh_dims`` (optionally
 a mean down-sampling in ``downsample`` cubes) → voxel backbone (``TrackSparseUNet`` with a
 ``DynamicScatterVFE`` and the ``SimpleSparseUNet``: the very module the refiner uses, so FSD
 checkpoints start refiners) → voxel → point neck (+ offset to the voxel centre) →
@@ -35,9 +35,9 @@ from ..task_modules.instance_grouping import Clusters, group_instances
 from ..task_modules.roi_sampling import assign_rois, sample_rois, soft_cls_target
 from ..voxel_encoders.point_ops import pre_voxelize, voxel_to_point
 
-#: FSD's released test settings (shared/FSD.md §2.10)
+#: FSD's released test settings (docs/design.md "FSD")
 DEFAULT_TEST_CFG = dict(score_thr=0.1, nms_thr=0.25, max_num=500, rcnn_nms_thr=0.25)
-#: FSD's released training settings (shared/FSD.md §2.5, §2.9)
+#: FSD's released training settings (docs/design.md "FSD")
 DEFAULT_TRAIN_CFG = dict(score_thr=0.1, max_num=500, topk=(600, 200, 200), enable_after=4000,
                          threshold_buffer=0.3, buffer_iters=8000, pos_iou=(0.45, 0.35, 0.35),
                          num_rois=256, pos_fraction=0.55,
@@ -233,7 +233,7 @@ class FSD(Base3DDetector):
         return self.extract_feat(batch_inputs_dict).head_out
 
     def loss(self, batch_inputs_dict: dict, batch_data_samples) -> Dict[str, torch.Tensor]:
-        """Segmentation, cluster-head and RoI-head losses (shared/FSD.md §2.4, §2.8, §2.9)."""
+        """Segmentation, cluster-head and RoI-head losses (docs/design.md "FSD")."""
         points = batch_inputs_dict['points']
         gt_boxes = [ds.gt_instances_3d.bboxes_3d.tensor[:, :7].to(points[0])
                     for ds in batch_data_samples]

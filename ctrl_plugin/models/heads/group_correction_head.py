@@ -1,4 +1,4 @@
-"""``GroupCorrectionHead``: FSD's second stage (shared/FSD.md §2.9) — the network on the points
+"""``GroupCorrectionHead``: FSD's second stage (docs/design.md "FSD") — the network on the points
 gathered in each enlarged RoI (:func:`~ctrl_plugin.geometry.gather_roi_points`) and the RoI box
 coder; plain torch, CPU and CUDA.
 

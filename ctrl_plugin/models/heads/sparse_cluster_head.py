@@ -1,4 +1,4 @@
-"""``SparseClusterHead``: FSD's first-stage head on cluster features (shared/FSD.md §2.8).
+"""``SparseClusterHead``: FSD's first-stage head on cluster features (docs/design.md "FSD").
 
 Clusters: ``feats (K, 768)`` from SIR, ``centres (K, 3)`` (mean voted centre, metres, ego
 frame), ``batch (K,)`` sample index. A shared MLP (Linear no bias + LayerNorm + ReLU) feeds one

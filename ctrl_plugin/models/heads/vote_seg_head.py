@@ -1,4 +1,4 @@
-"""``VoteSegHead``: FSD's per-point segmentation and centre voting (shared/FSD.md §2.4).
+"""``VoteSegHead``: FSD's per-point segmentation and centre voting (docs/design.md "FSD").
 
 Points: ``xyz (P, 3)`` in the ego frame (metres) with sample index ``batch (P,)``; features
 ``(P, in_channels)`` (FSD: the voxel feature + offset to the voxel centre, 67). Outputs per

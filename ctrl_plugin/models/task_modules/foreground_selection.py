@@ -1,4 +1,4 @@
-"""FSD's per-class foreground selection with its training warm-up (shared/FSD.md §2.5), pure
+"""FSD's per-class foreground selection with its training warm-up (docs/design.md "FSD"), pure
 torch (no registry; the schedule is driven by ``FSDWarmupHook``).
 
 ``scores (P, C)`` are per-point class probabilities (sigmoid of the segmentation logits) of

@@ -1,4 +1,4 @@
-"""FSD's instance grouping (shared/FSD.md §2.6): foreground points become clusters by the
+"""FSD's instance grouping (docs/design.md "FSD"): foreground points become clusters by the
 connected components of their voted centres, per class and sample. Pure torch (+ scipy for
 the components on CPU), no registry.
 

@@ -1,4 +1,4 @@
-"""Targets of FSD's second stage (shared/FSD.md §2.9, "Training assignment / sampling"), pure
+"""Targets of FSD's second stage (docs/design.md "FSD", "Training assignment / sampling"), pure
 torch, per sample. RoIs and GT are LiDAR boxes ``(x, y, z_bottom, l, w, h, yaw)`` (ego frame,
 metres); labels index the classes (Car 0, Pedestrian 1, Cyclist 2).
 

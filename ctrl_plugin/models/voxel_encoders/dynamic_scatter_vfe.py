@@ -1,4 +1,4 @@
-"""``DynamicScatterVFE``: FSD's dynamic voxel feature encoder (shared/FSD.md §2.2) in plain torch
+"""``DynamicScatterVFE``: FSD's dynamic voxel feature encoder (docs/design.md "FSD") in plain torch
 (group-by via :func:`~ctrl_plugin.models.backbones.voxelize` and ``scatter_reduce``; no
 torch_scatter, no mmcv DynamicScatter, so CPU and CUDA).
 

@@ -1,4 +1,4 @@
-"""FSD's point-level glue between its stages (shared/FSD.md §2.4–2.5), pure torch, CPU and CUDA.
+"""FSD's point-level glue between its stages (docs/design.md "FSD"), pure torch, CPU and CUDA.
 
 * :func:`voxel_to_point` — the voxel→point neck: each point's voxel feature with its offset
   to the voxel's geometric centre appended (metres, un-normalised; FSD 64 + 3 = 67).

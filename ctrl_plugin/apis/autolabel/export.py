@@ -17,11 +17,11 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..geometry import count_points_in_boxes, world_to_ego_boxes
-from ..sequences.sequence_format import FORMAT_VERSION, dump_index, frame_info
-from ..structures import FrameRecord, GTInstances, Sequence, TrackSet
-from ..structures.det3d_samples import trackset_to_det3d_samples
-from ..utils.io import atomic_directory, atomic_write
+from ...geometry import count_points_in_boxes, world_to_ego_boxes
+from ...sequences.sequence_format import FORMAT_VERSION, dump_index, frame_info
+from ...structures import FrameRecord, GTInstances, Sequence, TrackSet
+from ...structures.det3d_samples import trackset_to_det3d_samples
+from ...utils.io import atomic_directory, atomic_write
 
 
 def proposal_scores(proposals: Optional[TrackSet]) -> Dict[tuple, float]:
@@ -133,9 +133,9 @@ def write_waymo_npz(path: str, sequences: List[Sequence], tracksets: List[TrackS
     """The Waymo-style interchange npz of all tracks (``tools/evaluate.py --dump-npz``
     layout; the ``provenance`` as its JSON ``meta`` member, the refiner's input scores as
     ``proposal_score``: one :func:`proposal_scores` lookup per trackset, None: the scores)."""
-    from ..evaluation.functional import trackset_eval_set
-    from ..evaluation.functional.export import export_npz
-    from ..structures import Track
+    from ...evaluation.functional import trackset_eval_set
+    from ...evaluation.functional.export import export_npz
+    from ...structures import Track
     meta = None if provenance is None else dict(provenance=provenance)
     main = trackset_eval_set(sequences, tracksets)
     lookups = proposals or [None] * len(tracksets)

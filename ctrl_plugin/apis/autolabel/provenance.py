@@ -25,8 +25,8 @@ FROM_GT = ('labels made from detections simulated from the GT (the simulated det
 
 @functools.lru_cache(maxsize=1)
 def _project_version() -> tuple:
-    from ..version import __version__
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    from ...version import __version__
+    root = os.path.abspath(os.path.join(os.path.dirname(__file__), *['..'] * 4))
     commit = None
     if os.path.exists(os.path.join(root, '.git')):
         try:
@@ -58,35 +58,31 @@ def trained_on(path: Optional[str]) -> Optional[dict]:
     return {k: record[k] for k in ('train_root', 'sequences', 'seconds') if k in record}
 
 
-def build_provenance(settings: dict, file_keys: Callable[..., str]) -> dict:
-    """The provenance of labels made with the auto-labeller ``settings`` (its checked
-    settings dict); ``file_keys(*paths)`` gives the content key of files (the labeller's)."""
-    det = dict(settings['detector'])
-    if det['type'] == 'mmdet3d':
-        det['content_key'] = file_keys(det.get('config'), det.get('checkpoint'))
-    elif det['type'] == 'results':
-        det['content_key'] = file_keys(det.get('path'))
-    det['simulated_from_gt'] = det['type'] == 'simulated'
-    prop = dict(settings['proposals'])
+def build_provenance(settings, file_keys: Callable[..., str]) -> dict:
+    """The provenance of labels made with the auto-labeller ``settings``
+    (:class:`~.settings.AutoLabelSettings`); ``file_keys(*paths)`` gives the content key of
+    files (the labeller's)."""
+    det = settings.detector.provenance(file_keys)
+    prop = settings.proposals.to_dict()
     if prop.get('rescorer'):
         prop['rescorer_key'] = file_keys(prop['rescorer'])
         prop['rescorer_trained_on'] = trained_on(prop['rescorer'])
-    ref = settings['refiner']
+    ref = settings.refiner
     if ref is not None:
-        ref = dict(ref, config_key=file_keys(ref['config']),
-                   checkpoint_key=file_keys(ref['checkpoint']),
-                   trained_on=trained_on(ref['checkpoint']))
-    out = dict(made_by=project_version(), detector=det, tracker=settings['tracker'],
-               proposals=prop, track_data=settings['track_data'], refiner=ref,
-               postprocess=list(settings['postprocess']))
+        ref = dict(ref.to_dict(), config_key=file_keys(ref.config),
+                   checkpoint_key=file_keys(ref.checkpoint),
+                   trained_on=trained_on(ref.checkpoint))
+    out = dict(made_by=project_version(), detector=det, tracker=settings.tracker,
+               proposals=prop, track_data=settings.track_data, refiner=ref,
+               postprocess=list(settings.postprocess))
     return json.loads(json.dumps(out, default=str))  # plain JSON types only
 
 
 def headline(prov: dict) -> str:
     """One line for the report: detector, refiner, version (and the GT warning)."""
     det = prov['detector']
-    what = det['type'] + (f" ({det.get('config')} @ {det.get('checkpoint')})"
-                          if det['type'] == 'mmdet3d' else '')
+    what = det['type'] + (f" ({det['config']} @ {det.get('checkpoint')})"
+                          if det.get('config') else '')
     ref = prov['refiner']
     made = prov['made_by']
     text = (f"Made by {made['package']} {made['version']}"

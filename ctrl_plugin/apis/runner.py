@@ -1,5 +1,6 @@
-"""Loading a config the way the mmdet3d tools do (shared by ``tools/train.py`` and
-``tools/test.py``)."""
+"""The mmengine side of the tools and the auto-labeller: loading a config the way the mmdet3d
+tools do, distributed start-up on CPU and CUDA, dataset retargeting, hook removal, the test
+loop (shared by ``tools/train.py``, ``tools/test.py`` and the auto-labeller)."""
 import argparse
 import os
 import os.path as osp

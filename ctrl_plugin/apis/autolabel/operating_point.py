@@ -19,15 +19,15 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..structures import DEFAULT_CLASSES, Sequence, TrackSet
-from ..utils.io import atomic_write
+from ...structures import DEFAULT_CLASSES, Sequence, TrackSet
+from ...utils.io import atomic_write
 
 
 def choose_operating_point(sequences: List[Sequence], tracksets: List[TrackSet],
                            chosen_on: dict, classes=DEFAULT_CLASSES) -> dict:
     """Per class, the cutoff of best MOTA of ``tracksets`` (world frame) against the GT of
     ``sequences`` (every frame labelled); classes without GT get no threshold (0)."""
-    from ..evaluation.functional import evaluate_mot, gt_eval_set, trackset_eval_set
+    from ...evaluation.functional import evaluate_mot, gt_eval_set, trackset_eval_set
     mot = evaluate_mot(gt_eval_set(sequences), trackset_eval_set(sequences, tracksets),
                        classes=classes)
     thresholds = {c: float(mot[c].cutoff) if c in mot else 0.0 for c in classes}
@@ -67,7 +67,7 @@ def apply_operating_point(trackset: TrackSet, thresholds: Optional[Dict[str, flo
     no box are dropped); ``thresholds`` None: unchanged."""
     if not thresholds:
         return trackset
-    from ..structures import Track
+    from ...structures import Track
     kept = []
     for t in trackset:
         cut = float(thresholds.get(classes[t.label], 0.0))

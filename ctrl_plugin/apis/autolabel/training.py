@@ -20,10 +20,11 @@ sequences (GT boxes in every frame), in the order labelling needs them:
 A model file that exists is never retrained (delete it to train again); next to each trained
 one ``<file>.trained_on.json`` records the training sequences, seconds and the settings it was
 trained from (:func:`model_inputs`); :func:`stale_models` names the existing models whose
-record differs from the current settings (the labeler prints them as warnings). Work files go under
-``work_dir``: ``detections/``, ``tracks/``, ``train_proposals/``, ``trackdata/`` (with
-``manifest.json``) and the mmengine work dirs ``work_detector_train/``, ``work_refiner_train/``
-(logs, epoch checkpoints; ``resume=True`` continues an interrupted training from the last one).
+record differs from the current settings (the labeler prints them as warnings). Work files go
+under the run's ``training/`` (:meth:`~.layout.RunLayout.training`): ``detections/``,
+``tracks/``, ``train_proposals/``, ``trackdata/`` (with ``manifest.json``) and the mmengine
+work dirs ``work_detector_train/``, ``work_refiner_train/`` (logs, epoch checkpoints;
+``resume=True`` continues an interrupted training from the last one).
 Frames: detections ego frame, tracks world frame, boxes ``(x, y, z_bottom, l, w, h, yaw)``.
 """
 import json
@@ -31,14 +32,16 @@ import os
 import pickle
 import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, List, Tuple
 
-from ..sequences import list_sequences, read_sequence
-from ..structures import TrackSet
-from ..utils.io import atomic_write
-from . import autolabel_stages as stages
-from .autolabel_records import StageSummary, file_key, gather_outcomes, tally, up_to_date
+from ...sequences import list_sequences, read_sequence
+from ...structures import TrackSet
+from ...utils.io import atomic_write
+from . import stages
+from .layout import RunLayout
+from .records import StageSummary, file_key, gather_outcomes, tally, up_to_date
+from .settings import ProposalSettings
 
 
 @dataclass
@@ -51,46 +54,45 @@ class TrainingResult:
     errors: Dict[str, str] = field(default_factory=dict)
 
 
-def model_paths(settings: dict) -> Dict[str, str]:
+def model_paths(settings) -> Dict[str, str]:
     """``{field: path}`` of every trainable model file the settings name (the detector only
-    when it is an mmdet3d model)."""
+    when its source is a trainable model)."""
     out = {}
-    det = settings['detector']
-    if det['type'] == 'mmdet3d':
-        out['detector.checkpoint'] = det['checkpoint']
-    if settings['proposals'].get('rescorer'):
-        out['proposals.rescorer'] = settings['proposals']['rescorer']
-    if settings['refiner'] is not None:
-        out['refiner.checkpoint'] = settings['refiner']['checkpoint']
+    if settings.detector.checkpoint is not None:
+        out['detector.checkpoint'] = settings.detector.checkpoint
+    if settings.proposals.rescorer:
+        out['proposals.rescorer'] = settings.proposals.rescorer
+    if settings.refiner is not None:
+        out['refiner.checkpoint'] = settings.refiner.checkpoint
     return out
 
 
-def missing_models(settings: dict) -> List[Tuple[str, str]]:
+def missing_models(settings) -> List[Tuple[str, str]]:
     """``(field, path)`` of every model file the settings name that does not exist."""
     return [(f, p) for f, p in model_paths(settings).items() if not os.path.isfile(p)]
 
 
-def model_inputs(settings: dict, key_of: Callable[[str], str] = file_key) -> Dict[str, dict]:
+def model_inputs(settings, key_of: Callable[[str], str] = file_key) -> Dict[str, dict]:
     """What each trainable model is made from, by field (JSON-able): the detector its config
     and options; the rescorer the detector (with its checkpoint's bytes, ``key_of(path)``: a
     labeler passes its cached file keys) and the tracker; the refiner those, the proposal
     recipe, the track-data options and its own config. Recorded in
     ``<file>.trained_on.json`` when a model is trained."""
-    det = settings['detector']
-    det_in = {k: v for k, v in det.items() if k != 'checkpoint'}
-    tracks_in = dict(detector=det_in, tracker=settings['tracker'], detector_bytes=(
-        key_of(det['checkpoint']) if det['type'] == 'mmdet3d' else ''))
+    det = settings.detector
+    det_in = {k: v for k, v in det.to_dict().items() if k != 'checkpoint'}
+    tracks_in = dict(detector=det_in, tracker=settings.tracker, detector_bytes=(
+        key_of(det.checkpoint) if det.checkpoint is not None else ''))
     out = {'detector.checkpoint': dict(detector=det_in), 'proposals.rescorer': tracks_in}
-    ref, prop = settings['refiner'], settings['proposals']
+    ref, prop = settings.refiner, settings.proposals
     if ref is not None:
         out['refiner.checkpoint'] = dict(
-            tracks_in, rescored=bool(prop.get('rescorer')),
-            smoothing_window=prop.get('smoothing_window'), track_data=settings['track_data'],
-            refiner={k: v for k, v in ref.items() if k not in ('checkpoint', 'tta')})
+            tracks_in, rescored=bool(prop.rescorer),
+            smoothing_window=prop.smoothing_window, track_data=settings.track_data,
+            refiner={k: v for k, v in ref.to_dict().items() if k not in ('checkpoint', 'tta')})
     return _plain(out)
 
 
-def stale_models(settings: dict, key_of: Callable[[str], str] = file_key) -> List[str]:
+def stale_models(settings, key_of: Callable[[str], str] = file_key) -> List[str]:
     """One message per existing model file whose ``.trained_on.json`` records other inputs
     (:func:`model_inputs`) than ``settings`` give — e.g. a rescorer fitted on the tracks of
     another tracker setting, or a refiner trained before the detector was retrained. Models
@@ -120,9 +122,10 @@ def _plain(obj):
     return json.loads(json.dumps(obj, sort_keys=True, default=str))
 
 
-def train_missing_models(labeler, train_root: str, work_dir: str, *, resume: bool = False,
-                         strict: bool = False) -> TrainingResult:
-    """Train every missing model of ``labeler``'s settings on ``train_root`` (module doc)."""
+def train_missing_models(labeler, train_root: str, layout: RunLayout, *,
+                         resume: bool = False, strict: bool = False) -> TrainingResult:
+    """Train every missing model of ``labeler``'s settings on ``train_root`` (module doc);
+    work files under ``layout``."""
     from mmengine.dist import barrier, get_dist_info
     missing = dict(missing_models(labeler.settings))
     result = TrainingResult()
@@ -132,48 +135,50 @@ def train_missing_models(labeler, train_root: str, work_dir: str, *, resume: boo
     rank, world = get_dist_info()
     s = labeler.settings
     if 'detector.checkpoint' in missing:
-        det = s['detector']
+        det = s.detector
         result.stages['train detector'] = _train_runner(
-            'detector', labeler, det, os.path.join(work_dir, 'work_detector_train'), resume,
+            'detector', labeler, dict(config=det.config, checkpoint=det.checkpoint,
+                                      cfg_options=det.cfg_options),
+            layout.folder('work_detector_train'), resume,
             dict(type='SequenceFrameDataset', data_root=train_root, sequences=names),
             train_root, names)
     if not ({'proposals.rescorer', 'refiner.checkpoint'} & set(missing)):
         return result
-    settings = dict(s, proposals={}, refiner=None)  # detections and tracks only
+    # detections and tracks only
+    settings = replace(s, proposals=ProposalSettings(), refiner=None)
     dirs = {n: os.path.join(train_root, n) for n in names}
     keys = {n: labeler.stage_keys(dirs[n], settings) for n in names}
-    if s['detector']['type'] in stages.BATCH_DETECTOR_TYPES:
-        from .autolabel_detector import run_detector
-        result.stages['train detect'] = run_detector(labeler, train_root, work_dir, names,
-                                                     keys, resume)
+    if s.detector.batch:
+        from .detector import run_batch_detector
+        result.stages['train detect'] = run_batch_detector(s.detector, train_root, layout,
+                                                           names, keys, resume,
+                                                           labeler.launcher)
         print(result.stages['train detect'].line())
-    from ..utils.processes import run_jobs
-    from .autolabeler import sequence_job
+    from ...utils.processes import run_jobs
     mine = names[rank::world]
     print(f'[autolabel] training data: detections and tracks of {len(mine)} sequence(s) of '
           f'{train_root}')
-    jobs = [(dirs[n], work_dir, settings, keys[n], resume, strict) for n in mine]
-    outcomes = gather_outcomes(dict(zip(mine, run_jobs(sequence_job, jobs, labeler.workers))))
+    jobs = [(dirs[n], layout, settings, keys[n], resume, strict) for n in mine]
+    outcomes = gather_outcomes(dict(zip(mine, run_jobs(stages.sequence_job, jobs,
+                                                       labeler.workers))))
     # the batch detector's summary is printed above; tally the per-sequence stages
-    done = ('track',) if s['detector']['type'] in stages.BATCH_DETECTOR_TYPES else (
-        'detect', 'track')
+    done = ('track',) if s.detector.batch else ('detect', 'track')
     tally({n: o if 'error' in o else {f'train {k}': o[k] for k in done}
            for n, o in outcomes.items()}, [f'train {k}' for k in done], result)
     if world > 1:
         barrier()
-    good = [n for n in names if up_to_date(os.path.join(work_dir, 'tracks', n + '.npz'),
-                                           keys[n]['track'])]
-    manifest = os.path.join(work_dir, 'trackdata', 'manifest.json')
+    good = [n for n in names if up_to_date(layout.stage_file('tracks', n), keys[n]['track'])]
+    manifest = layout.training_manifest()
     if rank == 0:
-        _fit_proposals(labeler, train_root, work_dir, good, missing, result)
+        _fit_proposals(labeler, train_root, layout, good, missing, result)
         if 'refiner.checkpoint' in missing:
-            _train_track_data(labeler, train_root, work_dir, good, manifest, result)
+            _train_track_data(labeler, train_root, layout, good, manifest, result)
     if world > 1:
         barrier()
     if 'refiner.checkpoint' in missing:
         result.stages['train refiner'] = _train_runner(
-            'refiner', labeler, s['refiner'], os.path.join(work_dir, 'work_refiner_train'), resume,
-            dict(ann_file=manifest), train_root, good)
+            'refiner', labeler, s.refiner.to_dict(), layout.folder('work_refiner_train'),
+            resume, dict(ann_file=manifest), train_root, good)
     return result
 
 
@@ -202,14 +207,14 @@ def _labelled_sequences(train_root: str, result: TrainingResult, strict: bool) -
     return good
 
 
-def _fit_proposals(labeler, train_root: str, work_dir: str, names: List[str],
+def _fit_proposals(labeler, train_root: str, layout: RunLayout, names: List[str],
                    missing: dict, result: TrainingResult) -> None:
     """Rank 0: fit and write a missing rescorer; write the refiner's training proposals."""
-    from ..postprocess import TrackRescorer, crossfit_rescore, smooth_trackset, track_labels
+    from ...postprocess import TrackRescorer, crossfit_rescore, smooth_trackset, track_labels
     start = time.perf_counter()
-    prop = labeler.settings['proposals']
-    sets = [TrackSet.load(os.path.join(work_dir, 'tracks', n + '.npz')) for n in names]
-    if prop.get('rescorer'):
+    prop = labeler.settings.proposals
+    sets = [TrackSet.load(layout.stage_file('tracks', n)) for n in names]
+    if prop.rescorer:
         labels = [track_labels(ts, read_sequence(os.path.join(train_root, n)))
                   for ts, n in zip(sets, names)]
         if 'refiner.checkpoint' in missing:
@@ -222,7 +227,7 @@ def _fit_proposals(labeler, train_root: str, work_dir: str, names: List[str],
         else:
             model = TrackRescorer().fit(sets, labels)
         if 'proposals.rescorer' in missing:
-            path = prop['rescorer']
+            path = prop.rescorer
             os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
             with atomic_write(path, 'wb') as fh:
                 pickle.dump(model, fh)
@@ -232,12 +237,11 @@ def _fit_proposals(labeler, train_root: str, work_dir: str, names: List[str],
             result.stages[summ.name] = summ
             print(summ.line() + f' -> {path}')
     if 'refiner.checkpoint' in missing:
-        folder = os.path.join(work_dir, 'train_proposals')
-        os.makedirs(folder, exist_ok=True)
+        os.makedirs(layout.folder('train_proposals'), exist_ok=True)
         for n, ts in zip(names, sets):
-            if prop.get('smoothing_window'):
-                ts = smooth_trackset(ts, int(prop['smoothing_window']))
-            ts.save(os.path.join(folder, n + '.npz'))
+            if prop.smoothing_window:
+                ts = smooth_trackset(ts, int(prop.smoothing_window))
+            ts.save(layout.stage_file('train_proposals', n))
 
 
 def _data_job(job) -> dict:
@@ -248,15 +252,14 @@ def _data_job(job) -> dict:
                                    options)
 
 
-def _train_track_data(labeler, train_root: str, work_dir: str, names: List[str],
+def _train_track_data(labeler, train_root: str, layout: RunLayout, names: List[str],
                       manifest: str, result: TrainingResult) -> None:
     """Rank 0: the track databases (with GT) of the training proposals and their manifest."""
-    from ..utils.processes import run_jobs
+    from ...utils.processes import run_jobs
     start = time.perf_counter()
-    folder = os.path.join(work_dir, 'trackdata')
-    os.makedirs(folder, exist_ok=True)
-    jobs = [(os.path.join(train_root, n), os.path.join(work_dir, 'train_proposals', n + '.npz'),
-             os.path.join(folder, n + '.npz'), labeler.settings['track_data']) for n in names]
+    os.makedirs(layout.folder('trackdata'), exist_ok=True)
+    jobs = [(os.path.join(train_root, n), layout.stage_file('train_proposals', n),
+             layout.stage_file('trackdata', n), labeler.settings.track_data) for n in names]
     print(f'[autolabel] training data: track databases of {len(jobs)} sequence(s)')
     entries = run_jobs(_data_job, jobs, labeler.workers)
     with atomic_write(manifest, 'w') as fh:
@@ -277,7 +280,7 @@ def _train_runner(what: str, labeler, model_cfg: dict, work_dir: str, resume: bo
     from mmengine.dist import get_dist_info
     from mmengine.runner import Runner
 
-    from .config import load_config, retarget_dataset, without_hooks
+    from ..runner import load_config, retarget_dataset, without_hooks
     start = time.perf_counter()
     cfg = load_config(model_cfg['config'], work_dir=work_dir,
                       cfg_options=model_cfg.get('cfg_options') or None, launcher=labeler.launcher)
@@ -311,5 +314,5 @@ def _record(path: str, train_root: str, names: List[str], summ: StageSummary,
     with atomic_write(path + '.trained_on.json', 'w') as fh:
         json.dump(dict(train_root=os.path.abspath(train_root), sequences=names,
                        seconds=round(summ.seconds, 1),
-                       inputs=model_inputs(labeler.settings, labeler._file_keys)[fld]),
+                       inputs=model_inputs(labeler.settings, labeler.file_keys)[fld]),
                   fh, indent=1)

@@ -18,7 +18,9 @@ from typing import List
 
 import numpy as np
 
-from ..structures import DEFAULT_CLASSES, Sequence, SequenceDetections, TrackSet
+from ...structures import DEFAULT_CLASSES, Sequence, SequenceDetections, TrackSet
+from .layout import RunLayout
+from .settings import ProposalSettings
 
 STAGE_FILES = (('base detections', 'detections'), ('tracks', 'tracks'),
                ('proposals', 'proposals'), ('refined', 'refined'), ('labels (final)', 'final'))
@@ -31,22 +33,22 @@ def _stage_table(result) -> tuple:
     return head, rows
 
 
-def _baselines(proposals: dict) -> list:
+def _baselines(proposals: ProposalSettings) -> list:
     """``(title, fn(TrackSet) -> TrackSet)`` of the points-free baselines that are one
     part of proposals made of both rescoring and smoothing (each alone, from the tracks)."""
-    if not (proposals.get('rescorer') and proposals.get('smoothing_window')):
+    if not (proposals.rescorer and proposals.smoothing_window):
         return []
-    from .autolabel_stages import proposals as make
+    from .stages import proposals as make
     return [('tracks smoothed (baseline)', lambda ts: make(
-                ts, dict(smoothing_window=proposals['smoothing_window']))),
+                ts, ProposalSettings(smoothing_window=proposals.smoothing_window))),
             ('tracks rescored (baseline)', lambda ts: make(
-                ts, dict(rescorer=proposals['rescorer'])))]
+                ts, ProposalSettings(rescorer=proposals.rescorer)))]
 
 
-def _quality_table(seqs: List[Sequence], out_dir: str, proposals: dict) -> tuple:
+def _quality_table(seqs: List[Sequence], layout: RunLayout, proposals) -> tuple:
     """All stages scored against the GT (the sequences must carry GT in every frame), and
     the points-free baselines the proposals combine (:func:`_baselines`) after the tracks."""
-    from ..evaluation.functional import (
+    from ...evaluation.functional import (
         detections_eval_set,
         evaluate_all,
         gt_eval_set,
@@ -58,7 +60,7 @@ def _quality_table(seqs: List[Sequence], out_dir: str, proposals: dict) -> tuple
     rows = []
     reports = []
     for title, folder in STAGE_FILES:
-        paths = [os.path.join(out_dir, folder, s.name + '.npz') for s in seqs]
+        paths = [layout.stage_file(folder, s.name) for s in seqs]
         if not all(os.path.isfile(p) for p in paths):
             continue
         if folder == 'detections':
@@ -93,7 +95,7 @@ def error_table(gt, reports: list) -> str:
     """The error decomposition: per class and stage, the rms of the errors of the matched
     boxes (:func:`~ctrl_plugin.evaluation.functional.detector_errors.error_decomposition`:
     matched by BEV centre distance, errors in the GT box frame) beside T-FN and H-FP."""
-    from ..evaluation.functional.detector_errors import COMPONENTS, error_decomposition
+    from ...evaluation.functional.detector_errors import COMPONENTS, error_decomposition
     stats = [(title, rep, error_decomposition(gt, pred)) for title, rep, pred in reports]
     head = (f'{"class":<12}{"stage":<30}' + ''.join(f'{c:>8}' for c in COMPONENTS)
             + f'{"matched":>9}{"T-FN%":>8}{"H-FP%":>8}')
@@ -112,12 +114,12 @@ def error_table(gt, reports: list) -> str:
     return '\n'.join(lines)
 
 
-def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int) -> list:
+def _pictures(seq: Sequence, layout: RunLayout, folder: str, frames: int, shapes: int) -> list:
     """BEV pictures (before / after) of ``frames`` frames and one shapes picture."""
-    from ..geometry import world_to_ego_boxes
-    from ..visualization import plot_bev
-    before_ts = TrackSet.load(os.path.join(out_dir, folder, seq.name + '.npz'))
-    after_ts = TrackSet.load(os.path.join(out_dir, 'final', seq.name + '.npz'))
+    from ...geometry import world_to_ego_boxes
+    from ...visualization import plot_bev
+    before_ts = TrackSet.load(layout.stage_file(folder, seq.name))
+    after_ts = TrackSet.load(layout.stage_file('final', seq.name))
     before, after = before_ts.by_frame(), after_ts.by_frame()
     blocks = []
     picks = np.unique(np.linspace(0, len(seq) - 1, frames + 2)[1:-1].round().astype(int)) \
@@ -128,23 +130,23 @@ def _pictures(seq: Sequence, out_dir: str, folder: str, frames: int, shapes: int
         for tag, by in (('proposals', before), ('labels', after)):
             ft = by.get(int(f))
             boxes = world_to_ego_boxes(ft.boxes_world, seq.frames[f].ego2world) if ft else None
-            path = os.path.join(out_dir, 'report', f'{seq.name}_{f:04d}_{tag}.png')
+            path = os.path.join(layout.folder('report'), f'{seq.name}_{f:04d}_{tag}.png')
             plot_bev(path, pts, gt.bboxes_3d if gt is not None else None,
                      seq.gt_labels(int(f)) if gt is not None else None,
                      DEFAULT_CLASSES, title=f'{seq.name} frame {f}: {tag}',
                      pred_boxes=boxes, pred_ids=None if ft is None else ft.track_ids)
             blocks.append(('img', path, f'{seq.name}, frame {f}, {tag} (dashed: tracks '
                            'coloured by id; solid: GT when present; ego frame, metres)'))
-    shape = _shapes_picture(seq, out_dir, before_ts, after_ts, shapes)
+    shape = _shapes_picture(seq, layout, before_ts, after_ts, shapes)
     if shape:
         blocks.append(('img', shape, f'{seq.name}: stacked points of its {shapes} longest '
                        'vehicle tracks in box coordinates, before and after'))
     return blocks
 
 
-def _shapes_picture(seq: Sequence, out_dir: str, before_ts: TrackSet, after: TrackSet,
+def _shapes_picture(seq: Sequence, layout: RunLayout, before_ts: TrackSet, after: TrackSet,
                     count: int):
-    from ..visualization.shapes import plot_track_shapes, track_shape_panels
+    from ...visualization.shapes import plot_track_shapes, track_shape_panels
     before = {t.track_id: t for t in before_ts}
     chosen = sorted((t for t in after if t.label == 0 and t.track_id in before), key=len,
                     reverse=True)[:count]
@@ -152,7 +154,7 @@ def _shapes_picture(seq: Sequence, out_dir: str, before_ts: TrackSet, after: Tra
         return None
     rows = track_shape_panels(seq, [[(f'track {t.track_id}: proposals', before[t.track_id]),
                                      ('labels', t)] for t in chosen])
-    path = os.path.join(out_dir, 'report', f'{seq.name}_shapes.png')
+    path = os.path.join(layout.folder('report'), f'{seq.name}_shapes.png')
     return plot_track_shapes(path, rows, title=f'{seq.name}: stacked shapes')
 
 
@@ -160,46 +162,45 @@ def _shapes_picture(seq: Sequence, out_dir: str, before_ts: TrackSet, after: Tra
 NO_GT = 'no GT: quality not scored'
 
 
-def write_report(labeler, seqs: List[Sequence], out_dir: str, result) -> str:
-    """Write ``report.md`` and ``report.html`` under ``out_dir``; returns the ``.md`` path."""
+def write_report(labeler, seqs: List[Sequence], layout: RunLayout, result) -> str:
+    """Write ``report.md`` and ``report.html`` of the run; returns the ``.md`` path."""
     s = labeler.settings
-    opts = dict(dict(max_sequences=4, bev_frames=1, shapes=3), **s['report'])
-    ref = s['refiner']
+    opts = dict(dict(max_sequences=4, bev_frames=1, shapes=3), **s.report)
+    ref = s.refiner
     from .operating_point import describe
     from .provenance import headline
     blocks = [('h1', 'Auto-labelling report'), ('p', headline(labeler.provenance())),
-              ('p', describe(labeler.operating_point(),
-                             s['export'].get('operating_point'))),
+              ('p', describe(labeler.operating_point(), s.export.operating_point)),
               ('p', f'{len(seqs)} sequence(s) labelled, {len(result.errors)} failed. '
-                    f'Detector: {s["detector"]}; tracker: {s["tracker"]}; proposals: '
-                    f'{s["proposals"]}; refiner: '
+                    f'Detector: {s.detector.to_dict()}; tracker: {s.tracker}; proposals: '
+                    f'{s.proposals.to_dict()}; refiner: '
                     + ('none (labels from the proposals)' if ref is None else
-                       f'{ref["config"]} @ {ref["checkpoint"]}, TTA {bool(ref.get("tta"))}')
-                    + f'; post-processing: {[d["type"] for d in s["postprocess"]] or "none"}.'),
+                       f'{ref.config} @ {ref.checkpoint}, TTA {ref.tta}')
+                    + f'; post-processing: {[d["type"] for d in s.postprocess] or "none"}.'),
               ('h2', 'Stages'), ('table',) + _stage_table(result)]
     if result.errors:
         blocks += [('h2', 'Failed sequences (skipped)'),
                    ('table', ['sequence', 'error'], [[k, v] for k, v in result.errors.items()])]
     if seqs and all(f.gt is not None for q in seqs for f in q.frames):
-        head, rows, result.quality = _quality_table(seqs, out_dir, s['proposals'])
-        with open(os.path.join(out_dir, 'quality.txt'), 'w') as fh:
+        head, rows, result.quality = _quality_table(seqs, layout, s.proposals)
+        with open(layout.quality, 'w') as fh:
             fh.write(result.quality + '\n')
         blocks += [('h2', 'Quality against the GT (LEVEL_2)'), ('table', head, rows)]
     elif seqs:  # unlabelled (or partly labelled) sequences: the labels are made, not scored
         labelled = sum(all(f.gt is not None for f in q.frames) for q in seqs)
         result.quality = (f'{NO_GT}: {labelled} of {len(seqs)} sequence(s) have GT in every '
                           'frame (the quality table needs it in all of them)')
-        with open(os.path.join(out_dir, 'quality.txt'), 'w') as fh:
+        with open(layout.quality, 'w') as fh:
             fh.write(result.quality + '\n')
         blocks += [('h2', 'Quality against the GT'), ('p', result.quality)]
     folder = 'proposals'
     for seq in seqs[:int(opts['max_sequences'])]:
         blocks.append(('h2', f'Sequence {seq.name}'))
-        blocks += _pictures(seq, out_dir, folder, int(opts['bev_frames']), int(opts['shapes']))
-    md_path = os.path.join(out_dir, 'report.md')
+        blocks += _pictures(seq, layout, folder, int(opts['bev_frames']), int(opts['shapes']))
+    md_path = layout.report_md
     with open(md_path, 'w') as fh:
-        fh.write(render_markdown(blocks, out_dir))
-    with open(os.path.join(out_dir, 'report.html'), 'w') as fh:
+        fh.write(render_markdown(blocks, layout.root))
+    with open(layout.report_html, 'w') as fh:
         fh.write(render_html(blocks))
     return md_path
 

@@ -1,4 +1,4 @@
-"""Book-keeping of :class:`~.autolabeler.AutoLabeler`: the key file next to every output, the
+"""Book-keeping of :class:`~.labeler.AutoLabeler`: the key file next to every output, the
 per-stage summaries, and the chained keys (:func:`~ctrl_plugin.utils.io.content_key`).
 
 An output ``X`` is finished for ``key`` when ``X`` exists and ``X.key.json`` (written after
@@ -10,8 +10,8 @@ import os
 from dataclasses import dataclass
 from typing import Dict, Optional
 
-from ..structures import SequenceDetections, TrackSet
-from ..utils.io import atomic_write, content_key
+from ...structures import SequenceDetections, TrackSet
+from ...utils.io import atomic_write, content_key
 
 
 def stage_key(settings, upstream: str = '') -> str:
@@ -116,3 +116,22 @@ def tally(outcomes: Dict[str, dict], stages, result) -> None:
     for name in stages:
         result.stages[name].failed = len(result.errors)
         print(result.stages[name].line())
+
+
+class FileKeys:
+    """Keys of files' bytes (:func:`file_key`), each file read once until :meth:`forget`:
+    ``keys(path_a, path_b)`` → ``'<key a>+<key b>'``."""
+
+    def __init__(self) -> None:
+        self._cache: Dict[str, str] = {}
+
+    def __call__(self, *paths: Optional[str]) -> str:
+        """The joined keys of ``paths`` (None or a missing file: an empty key)."""
+        for p in paths:
+            if p not in self._cache:
+                self._cache[p] = file_key(p)
+        return '+'.join(self._cache[p] for p in paths)
+
+    def forget(self) -> None:
+        """Read the files again next time (a model or operating-point file was written)."""
+        self._cache.clear()

@@ -12,8 +12,9 @@ Steps are TASK_UTILS configs run in order on each sequence (``EmptyBoxRemover``,
 ``TrackCoherenceOptimizer``). ``--config`` takes the list ``postprocess`` of an mmdet3d
 config; ``--steps`` picks steps by short name (``empty``, ``tco``): the config's step of that
 type with ``--config``, else the step's default settings.
-Resumable: a sequence whose output was written with the same steps, ``--gt-base`` and input
-file is skipped (``--overwrite`` redoes it). One worker process per sequence (``--workers``),
+The auto-labeller's keyed resume: an output made with the same steps and ``--gt-base`` from
+the same input file and sequence is kept, one made otherwise is redone and named
+(``--overwrite`` redoes all). One worker process per sequence (``--workers``),
 a progress bar counts sequences; ``--json`` writes per-class counts (boxes removed, tracks
 registered) and the time per step.
 """
@@ -25,7 +26,6 @@ import time
 from collections import defaultdict
 
 from ctrl_plugin.utils.cli import positive_int
-from ctrl_plugin.utils.processes import run_jobs
 
 SHORT = {'empty': dict(type='EmptyBoxRemover', min_points=1),
          'tco': dict(type='TrackCoherenceOptimizer')}
@@ -80,24 +80,6 @@ def load_steps(args) -> list:
     return out
 
 
-def fingerprint(steps: list, gt_base: bool, in_path: str) -> str:
-    """What an output depends on: the steps, the GT-base flag and the input file's bytes."""
-    from ctrl_plugin.utils.io import content_key
-    return content_key([in_path], [steps, gt_base])
-
-
-def up_to_date(out_path: str, key: str) -> bool:
-    """True when ``out_path`` exists and was written for ``key`` (reads only its metainfo)."""
-    from ctrl_plugin.utils.io import read_npz
-    if not os.path.isfile(out_path):
-        return False
-    try:
-        meta = json.loads(str(read_npz(out_path, ['metainfo'], 'trackset file')['metainfo']))
-    except ValueError:  # unreadable or not JSON: not up to date, rebuilt
-        return False
-    return meta.get('postprocess_key') == key
-
-
 def process_one(job) -> dict:
     """Run every step on one sequence in this process (one thread); returns its stats."""
     import torch
@@ -108,7 +90,7 @@ def process_one(job) -> dict:
     from ctrl_plugin.postprocess import EmptyBoxRemover, TrackCoherenceOptimizer, gt_base_boxes
     from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import TrackSet
-    in_path, seq_dir, out_path, steps, gt_base, key = job
+    in_path, seq_dir, out_path, steps, gt_base = job
     trackset = TrackSet.load(in_path)
     seq = read_sequence(seq_dir)
     stats = dict(sequence=seq.name, steps=[])
@@ -132,10 +114,9 @@ def process_one(job) -> dict:
             trackset = step(trackset, seq)
         info['seconds'] = time.perf_counter() - start
         stats['steps'].append(info)
-    trackset.metainfo = dict(trackset.metainfo, postprocess=steps, postprocess_gt_base=gt_base,
-                             postprocess_key=key)
+    trackset.metainfo = dict(trackset.metainfo, postprocess=steps, postprocess_gt_base=gt_base)
     trackset.save(out_path)
-    return stats
+    return dict(tracks=len(trackset), boxes=sum(len(t) for t in trackset), stats=stats)
 
 
 def summarise(all_stats: list) -> dict:
@@ -165,6 +146,8 @@ def main(argv=None) -> int:
     names = sorted(f[:-4] for f in os.listdir(args.tracks) if f.endswith('.npz'))
     if not names:
         raise SystemExit(f'{args.tracks}: no TrackSet files')
+    from ctrl_plugin.apis.autolabel.stage_tool import KeyedJob, run_keyed
+    from ctrl_plugin.sequences.sequence_format import INFO_FILE
     os.makedirs(args.out, exist_ok=True)
     jobs = []
     for name in names:
@@ -173,13 +156,15 @@ def main(argv=None) -> int:
             raise FileNotFoundError(f'--seq-root {args.seq_root}: no sequence {name!r} for '
                                     f'{args.tracks}/{name}.npz')
         in_path, out_path = (os.path.join(d, f'{name}.npz') for d in (args.tracks, args.out))
-        key = fingerprint(steps, args.gt_base, in_path)
-        if not args.overwrite and up_to_date(out_path, key):
-            continue
-        jobs.append((in_path, seq_dir, out_path, steps, args.gt_base, key))
-    print(f'post-processing {len(jobs)} sequence(s) with {[s["type"] for s in steps]}'
-          f'{" (GT base boxes)" if args.gt_base else ""} ({len(names) - len(jobs)} up to date)')
-    summary = summarise(run_jobs(process_one, jobs, args.workers))
+        jobs.append(KeyedJob(name, out_path, [steps, args.gt_base],
+                             (in_path, os.path.join(seq_dir, INFO_FILE)),
+                             (in_path, seq_dir, out_path, steps, args.gt_base)))
+    print(f'post-processing with {[s["type"] for s in steps]}'
+          f'{" (GT base boxes)" if args.gt_base else ""}:', end=' ')
+    stats = []
+    run_keyed(jobs, process_one, args.workers, overwrite=args.overwrite,
+              on_result=lambda job, res: stats.append(res['stats']))
+    summary = summarise(stats)
     for st in summary['steps']:
         print(f'  {st["type"]}: ' + ', '.join(f'{k}={v:.1f}' if isinstance(v, float) else
                                               f'{k}={v}' for k, v in st.items() if k != 'type'))

@@ -106,21 +106,43 @@ def main(argv=None) -> int:
     apply.add_argument('tracks', help='directory of <sequence>.npz TrackSets')
     apply.add_argument('--model', required=True)
     apply.add_argument('--out', required=True)
+    apply.add_argument('--overwrite', action='store_true')
     args = parser.parse_args(argv)
     if args.cmd == 'crossfit':
         return crossfit(args)
     if args.cmd == 'fit':
         _save_model(*_labelled(args), args.combine, args.model)
         return 0
+    return apply_model(args)
+
+
+def rescore_one(job) -> dict:
+    """Rescore one TrackSet file (the auto-labeller's proposal stage with a rescorer only);
+    returns the written counts."""
+    from ctrl_plugin.apis.autolabel.records import counts_of
+    from ctrl_plugin.apis.autolabel.settings import ProposalSettings
+    from ctrl_plugin.apis.autolabel.stages import proposals
+    in_path, out_path, model_path = job
+    ts = proposals(TrackSet.load(in_path), ProposalSettings(rescorer=model_path))
+    ts.save(out_path)
+    return counts_of(ts)
+
+
+def apply_model(args) -> int:
+    """``apply``: rescore every TrackSet with the keyed resume (an output made from the same
+    model file and TrackSet is kept, one made otherwise is redone and named)."""
+    from ctrl_plugin.apis.autolabel.stage_tool import KeyedJob, run_keyed
     with open(args.model, 'rb') as fh:
         model = pickle.load(fh)
     if not isinstance(model, TrackRescorer):
         raise SystemExit(f'{args.model}: not a TrackRescorer model')
-    os.makedirs(args.out, exist_ok=True)
-    sets = _tracksets(args.tracks)
-    for name, ts in sets:
-        model.rescore(ts).save(os.path.join(args.out, name))
-    print(f'rescored {len(sets)} TrackSet(s) into {args.out} ({model.combine})')
+    names = [n[:-4] for n, _ in _tracksets(args.tracks)]
+    jobs = [KeyedJob(n, os.path.join(args.out, n + '.npz'), 'rescore',
+                     (os.path.join(args.tracks, n + '.npz'), args.model),
+                     (os.path.join(args.tracks, n + '.npz'), os.path.join(args.out, n + '.npz'),
+                      args.model)) for n in names]
+    run_keyed(jobs, rescore_one, 1, overwrite=args.overwrite)
+    print(f'rescored TrackSets in {args.out} ({model.combine})')
     return 0
 
 

@@ -17,7 +17,6 @@ import os
 import sys
 
 from ctrl_plugin.utils.cli import positive_int
-from ctrl_plugin.utils.processes import run_jobs
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -46,22 +45,21 @@ def tracker_cfg(args) -> dict:
                 extend_forward=not args.no_extend, backtrace=not args.no_backtrace, **base)
 
 
-def track_one(job) -> str:
-    """Track one sequence in this process (one thread); returns the written path."""
+def track_one(job) -> dict:
+    """Track one sequence in this process (one thread); returns the written counts."""
     import torch
     torch.set_num_threads(1)
-    from mmdet3d.registry import TASK_UTILS
-
+    from ctrl_plugin.apis.autolabel.records import counts_of
+    from ctrl_plugin.apis.autolabel.stages import track
     from ctrl_plugin.sequences import read_sequence
     from ctrl_plugin.structures import SequenceDetections, check_detections_match
-    from ctrl_plugin.tracking import track_sequence
     det_path, seq_dir, out_path, cfg = job
     seq = read_sequence(seq_dir)
     det = SequenceDetections.load(det_path)
     check_detections_match(det, seq.name, seq.timestamps, f'{det_path} (sequence {seq_dir})')
-    track_sequence(det, seq.timestamps, seq.poses, TASK_UTILS.build(cfg), seq.name).save(
-        out_path)
-    return out_path
+    ts = track(seq, det, cfg)
+    ts.save(out_path)
+    return counts_of(ts)
 
 
 def main(argv=None) -> int:
@@ -70,28 +68,27 @@ def main(argv=None) -> int:
     os.environ.setdefault('OMP_NUM_THREADS', '1')
     from mmengine.dist import get_dist_info
 
-    import ctrl_plugin  # noqa: F401  (registers the tracker)
+    from ctrl_plugin.apis.autolabel.stage_tool import KeyedJob, run_keyed
     from ctrl_plugin.apis.runner import init_distributed
+    from ctrl_plugin.sequences.sequence_format import INFO_FILE
     init_distributed(args.launcher)
     rank, world = get_dist_info()
     names = sorted(f[:-4] for f in os.listdir(args.detections) if f.endswith('.npz'))
     if not names:
         raise SystemExit(f'{args.detections}: no .npz detection files')
     os.makedirs(args.out, exist_ok=True)
-    jobs = []
+    jobs, cfg = [], tracker_cfg(args)
     for name in names[rank::world]:
-        out_path = os.path.join(args.out, f'{name}.npz')
-        if os.path.isfile(out_path) and not args.overwrite:
-            continue
         seq_dir = os.path.join(args.seq_root, name)
         if not os.path.isdir(seq_dir):
             raise FileNotFoundError(f'--seq-root {args.seq_root}: no sequence {name!r} for '
                                     f'{args.detections}/{name}.npz')
-        jobs.append((os.path.join(args.detections, f'{name}.npz'), seq_dir, out_path,
-                     tracker_cfg(args)))
-    print(f'rank {rank}/{world}: {len(jobs)} sequence(s) to track '
-          f'({len(names[rank::world]) - len(jobs)} already done)')
-    run_jobs(track_one, jobs, args.workers)
+        det_path = os.path.join(args.detections, f'{name}.npz')
+        out_path = os.path.join(args.out, f'{name}.npz')
+        jobs.append(KeyedJob(name, out_path, cfg, (det_path, os.path.join(seq_dir, INFO_FILE)),
+                             (det_path, seq_dir, out_path, cfg)))
+    print(f'rank {rank}/{world}: ', end='')
+    run_keyed(jobs, track_one, args.workers, overwrite=args.overwrite)
     return 0
 
 

@@ -1,5 +1,5 @@
-"""tools/create_track_data.py reruns (issue 16): finished databases are recognised without a
-manifest (a SIGKILL before the end), other options are refused, a changed TrackSet is rebuilt."""
+"""tools/create_track_data.py reruns: finished databases are recognised without a manifest (a
+SIGKILL before the end), other options or a changed TrackSet redo that database and say so."""
 import json
 
 import numpy as np
@@ -36,27 +36,29 @@ def test_reruns(two_sequences, capsys):
     (out / 'manifest.json').unlink()
     capsys.readouterr()
     assert ctd.main(args) == 0
-    assert '0 sequence(s) to build, 2 already built' in capsys.readouterr().out
+    assert '0 sequence(s) to do, 2 up to date' in capsys.readouterr().out
     assert json.loads((out / 'manifest.json').read_text())['sequences'] == first['sequences']
     assert (out / 'a.npz').stat().st_mtime_ns == stamp
     # a corrupt manifest is rewritten from the databases
     (out / 'manifest.json').write_text('{"sequences": [')
     assert ctd.main(args) == 0
     assert json.loads((out / 'manifest.json').read_text())['sequences'] == first['sequences']
-    # other options: refused, nothing changed; --overwrite rebuilds
+    # other options: both databases are redone, and the tool names them
     other = [a if a != '32' else '16' for a in args]
-    with pytest.raises(SystemExit, match="other options than this run .*'max_points': 16"):
-        ctd.main(other)
-    assert (out / 'a.npz').stat().st_mtime_ns == stamp
-    assert ctd.main(other + ['--overwrite']) == 0
+    capsys.readouterr()
+    assert ctd.main(other) == 0
+    said = capsys.readouterr().out
+    assert '2 sequence(s) to do, 0 up to date' in said
+    assert 'a: made before from other settings or inputs: redone' in said
     with np.load(out / 'a.npz') as data:
         assert json.loads(str(data['meta']))['build_options']['max_points'] == 16
+    assert ctd.main(other + ['--overwrite']) == 0
     # a changed TrackSet: only that sequence is rebuilt
     from ctrl_plugin.structures import TrackSet
     ts = TrackSet.load(tmp / 'tracks' / 'b.npz')
     TrackSet('b', ts.tracks[:0], ts.num_frames).save(tmp / 'tracks' / 'b.npz')
     capsys.readouterr()
     assert ctd.main(other) == 0
-    assert '1 sequence(s) to build, 1 already built' in capsys.readouterr().out
+    assert '1 sequence(s) to do, 1 up to date' in capsys.readouterr().out
     entries = {e['name']: e for e in json.loads((out / 'manifest.json').read_text())['sequences']}
     assert entries['b']['tracks'] == 0 and entries['a']['tracks'] == 1

@@ -61,4 +61,9 @@ def test_track_tool_resumable(tmp_path, capsys):
     ts = TrackSet.load(tmp_path / 'tracks' / 'tiny.npz')
     assert ts.num_frames == 8 and len(ts) >= 1
     assert tool.main(args) == 0
-    assert '0 sequence(s) to track (1 already done)' in capsys.readouterr().out
+    assert '0 sequence(s) to do, 1 up to date' in capsys.readouterr().out
+    # other settings: the output is redone, and the tool says so
+    assert tool.main(args + ['--settings', 'paper']) == 0
+    out = capsys.readouterr().out
+    assert '1 sequence(s) to do, 0 up to date' in out and 'tiny: made before from other' in out
+    assert TrackSet.load(tmp_path / 'tracks' / 'tiny.npz').metainfo['distance_round'] is False

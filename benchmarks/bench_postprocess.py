@@ -1,7 +1,7 @@
 """Post-processing (issue 12): Track TTA, empty-box removal and TCO against the refined tracks.
 
-From the metric JSONs of ``tools/evaluate.py --json`` and the stats JSONs of
-``tools/postprocess.py --json`` (``benchmarks/run_all_stages.sh`` writes them)::
+From the metric JSONs of ``tools/analysis_tools/evaluate.py --json`` and the stats JSONs of
+``tools/stage_tools/postprocess.py --json`` (``benchmarks/run_all_stages.sh`` writes them)::
 
     python benchmarks/bench_postprocess.py --refined W/refined/val_eval.json \
         --tta W/refined_tta/val_eval.json --empty W/post_empty/val_eval.json \
@@ -38,7 +38,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--empty', help='metrics JSON after empty-box removal')
     parser.add_argument('--tco-auto', help='metrics JSON after TCO, automatic base frames')
     parser.add_argument('--tco-gt', help='metrics JSON after TCO with one GT box per track')
-    parser.add_argument('--tco-stats', help='tools/postprocess.py --json of the TCO step')
+    parser.add_argument('--tco-stats',
+                        help='tools/stage_tools/postprocess.py --json of the TCO step')
     parser.add_argument('--tta-time', help='JSON {"refine_s": .., "tta_s": ..}')
     return parser.parse_args(argv)
 

@@ -1,6 +1,6 @@
 """Track-centric refiner: quality against the tracker, and speed / size / memory on CPU.
 
-Quality (from the metric JSONs that ``tools/evaluate.py --json`` writes)::
+Quality (from the metric JSONs that ``tools/analysis_tools/evaluate.py --json`` writes)::
 
     python benchmarks/bench_refiner.py quality --tracks W/tracks/test_eval.json \
         --refined W/refined/test_eval.json --baseline smoothing=W/smoothed/test_eval.json \

@@ -9,8 +9,10 @@ with 90 % probability with box noise, plus false positives, ``D`` detections per
 tracked in < 1 s (≥ 200 frames/s) on one core, both settings.
 
 **Quality** — suites ``name=GT_DIR,DET_DIR[,nopose][,fast]`` (``--suite``, repeatable; the
-defaults need the main job's detections, ``tools/synth.py --preset bench_crossing`` /
-``--preset bench_fast`` + ``tools/simulate_detections.py`` for the crossing and fast-traffic
+defaults need the main job's detections,
+``tools/dataset_converters/synth.py --preset bench_crossing`` /
+``--preset bench_fast`` + ``tools/dataset_converters/simulate_detections.py`` for the crossing and
+fast-traffic
 worlds, and the converted PandaSet sequence with simulated detections; paths in
 ``DEFAULT_SUITES``). ``nopose`` replaces every pose by the identity: tracking in the sensor
 frame, where every object moves with the ego's speed relative to the tracker (the protocol of

@@ -1,10 +1,12 @@
-"""Memory and time of loading and evaluating a large TrackSet through ``tools/evaluate.py``.
+"""Memory and time of loading and evaluating a large TrackSet through
+``tools/analysis_tools/evaluate.py``.
 
     python benchmarks/bench_trackset_scale.py [--boxes 1000000] [--frames 200]
 
 Writes a GT sequence of ``frames`` frames (200 GT boxes per frame, a few points per frame) and
 one TrackSet of ``boxes`` boxes (tracks of 50 boxes: ``boxes / frames`` per frame, each near a
-GT box or a false positive) into a temporary directory, then runs ``tools/evaluate.py`` on them
+GT box or a false positive) into a temporary directory, then runs
+``tools/analysis_tools/evaluate.py`` on them
 in a child process and reads the child's peak resident memory (``getrusage``) and wall time.
 Target (issue 16): 10⁶ boxes load and evaluate in < 2 GiB and < 30 s (2 CPU cores). Prints a
 table; exits 1 when a target is missed.
@@ -90,8 +92,8 @@ def main(argv=None) -> int:
     print('|---|---|---|---|')
     print(f'| {args.boxes:,} | {size:.0f} | {peak:.2f} {"ok" if ok_mem else "MISSED"} | '
           f'{wall:.1f} {"ok" if ok_time else "MISSED"} |')
-    print('(tools/evaluate.py in a child process: load + per-frame flattening + AP/APH, '
-          'inspection and MOT metrics)')
+    print('(tools/analysis_tools/evaluate.py in a child process: load + per-frame flattening + '
+          'AP/APH, inspection and MOT metrics)')
     return 0 if ok_mem and ok_time else 1
 
 

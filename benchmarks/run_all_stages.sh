@@ -44,29 +44,29 @@ WORK=${WORK:-work_dirs/main/${DETECTOR}_$PROPOSALS}
 [ "$TRACKER" = default ] || WORK=${WORK}_${TRACKER}_tracker
 PY=.venv/bin/python
 echo "[main] 1/5 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
-$PY tools/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
+$PY tools/dataset_converters/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
 for SPLIT in train val test; do
   echo "[main] 2/5 $SPLIT split: $DETECTOR detections, tracks, track databases -> $WORK/*/$SPLIT"
-  $PY tools/simulate_detections.py "$SYNTH/$BENCH/$SPLIT" --out "$WORK/dets/$SPLIT" \
+  $PY tools/dataset_converters/simulate_detections.py "$SYNTH/$BENCH/$SPLIT" --out "$WORK/dets/$SPLIT" \
     --preset "$DETECTOR"
-  $PY tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/$BENCH/$SPLIT" \
+  $PY tools/stage_tools/track.py "$WORK/dets/$SPLIT" --seq-root "$SYNTH/$BENCH/$SPLIT" \
     --out "$WORK/tracks/$SPLIT" --workers 2 --overwrite --settings "$TRACKER"
-  $PY tools/smooth_tracks.py "$WORK/tracks/$SPLIT" --out "$WORK/smoothed/$SPLIT"
+  $PY tools/stage_tools/smooth_tracks.py "$WORK/tracks/$SPLIT" --out "$WORK/smoothed/$SPLIT"
   if [ "$SPLIT" = train ]; then
-    $PY tools/rescore_tracks.py crossfit "$WORK/tracks/train" \
+    $PY tools/stage_tools/rescore_tracks.py crossfit "$WORK/tracks/train" \
       --seq-root "$SYNTH/$BENCH/train" --out "$WORK/rescored/train" --model "$WORK/rescorer.pkl"
   else
-    $PY tools/rescore_tracks.py apply "$WORK/tracks/$SPLIT" --model "$WORK/rescorer.pkl" \
+    $PY tools/stage_tools/rescore_tracks.py apply "$WORK/tracks/$SPLIT" --model "$WORK/rescorer.pkl" \
       --out "$WORK/rescored/$SPLIT"
   fi
-  $PY tools/smooth_tracks.py "$WORK/rescored/$SPLIT" --out "$WORK/smoothed_rescored/$SPLIT"
-  $PY tools/create_track_data.py --seq-root "$SYNTH/$BENCH/$SPLIT" \
+  $PY tools/stage_tools/smooth_tracks.py "$WORK/rescored/$SPLIT" --out "$WORK/smoothed_rescored/$SPLIT"
+  $PY tools/dataset_converters/create_track_data.py --seq-root "$SYNTH/$BENCH/$SPLIT" \
     --tracks "$WORK/$PROPOSALS/$SPLIT" --out "$WORK/trackdata/$SPLIT" --split "$SPLIT" \
     --workers 2 --overwrite
   if [ "$SPLIT" != train ]; then
-    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/dets/$SPLIT" \
+    $PY tools/analysis_tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/dets/$SPLIT" \
       --json "$WORK/dets/${SPLIT}_eval.json" --title "$DETECTOR base detections, bench $SPLIT"
-    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/tracks/$SPLIT" \
+    $PY tools/analysis_tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/tracks/$SPLIT" \
       --json "$WORK/tracks/${SPLIT}_eval.json" --title "bidirectional tracks, bench $SPLIT"
   fi
 done
@@ -110,19 +110,19 @@ for SPLIT in val test; do
     --cfg-options $(paths "$SPLIT") test_evaluator.out_dir="$WORK/refined_tta/$SPLIT"
   echo "{\"refine_s\": $REFINE_S, \"tta_s\": $((SECONDS - T0))}" > "$WORK/refined_tta/${SPLIT}_time.json"
   SEQS="$SYNTH/$BENCH/$SPLIT"
-  $PY tools/postprocess.py "$WORK/refined_tta/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
+  $PY tools/stage_tools/postprocess.py "$WORK/refined_tta/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
     --steps empty --out "$WORK/post_empty/$SPLIT" --json "$WORK/post_empty/${SPLIT}_stats.json"
-  $PY tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
+  $PY tools/stage_tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
     --steps tco --out "$WORK/post_tco/$SPLIT" --json "$WORK/post_tco/${SPLIT}_stats.json"
-  $PY tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
+  $PY tools/stage_tools/postprocess.py "$WORK/post_empty/$SPLIT" --seq-root "$SEQS" --config "$CONFIG" \
     --steps tco --gt-base --out "$WORK/post_tco_gt/$SPLIT" \
     --json "$WORK/post_tco_gt/${SPLIT}_stats.json"
   for STAGE in refined smoothed rescored smoothed_rescored refined_tta post_empty post_tco \
       post_tco_gt; do
-    $PY tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/$STAGE/$SPLIT" \
+    $PY tools/analysis_tools/evaluate.py --gt "$SYNTH/$BENCH/$SPLIT" --pred "$WORK/$STAGE/$SPLIT" \
       --json "$WORK/$STAGE/${SPLIT}_eval.json" --title "$STAGE, bench $SPLIT" >/dev/null
   done
-  $PY tools/compare_results.py --reference tracks \
+  $PY tools/analysis_tools/compare_results.py --reference tracks \
     --title "synthetic bench $SPLIT, detector $DETECTOR, proposals $PROPOSALS: every stage (AP/APH %, T-FN/H-FP/H-TP %, MOTA %)" \
     --stage "base detections=$WORK/dets/${SPLIT}_eval.json" \
     --stage "tracks=$WORK/tracks/${SPLIT}_eval.json" \

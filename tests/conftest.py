@@ -20,9 +20,13 @@ requires_pandaset = pytest.mark.skipif(
 
 
 def load_tool(name: str, folder: str = 'tools'):
-    """The script ``<repo>/<folder>/<name>.py`` imported as a module (its ``main`` callable)."""
+    """The script ``<repo>/<folder>/<name>.py`` (or ``<folder>/<group>/<name>.py``, the tool
+    groups as in mmdet3d) imported as a module (its ``main`` callable)."""
     import importlib.util
-    spec = importlib.util.spec_from_file_location(name, REPO / folder / f'{name}.py')
+    path = REPO / folder / f'{name}.py'
+    if not path.is_file():
+        (path,) = (REPO / folder).glob(f'*/{name}.py')
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -15,7 +15,8 @@ Examples::
         # rescorer, refiner) on the labelled sequences, then labels SEQS
 
 ``--seq-root`` holds sequences in the project's format (convert PandaSet / mmdet3d Waymo infos
-with tools/convert_sequences.py). ``--resume`` keeps every finished (stage, sequence) output
+with tools/dataset_converters/convert_sequences.py). ``--resume`` keeps every finished (stage,
+sequence) output
 whose recorded key still matches (config, upstream outputs) and redoes the rest. A sequence
 with bad input is reported and skipped (``--strict``: fail instead). Exit status 0 when every
 sequence was labelled, 1 when some failed.

@@ -38,17 +38,17 @@ PY=.venv/bin/python
 T0=$SECONDS
 if [ -f "$PANDASET/poses.npz" ]; then
   echo "[main] 1/5 converting $PANDASET -> $OUT"
-  $PY tools/convert_sequences.py pandaset "$PANDASET" --out "$OUT"
+  $PY tools/dataset_converters/convert_sequences.py pandaset "$PANDASET" --out "$OUT"
   echo "[main] statistics and BEV pictures -> $WORK/pandaset_input"
-  $PY tools/inspect_sequences.py "$OUT" --bev-dir "$WORK/pandaset_input" --frames 0 38 75 \
+  $PY tools/analysis_tools/inspect_sequences.py "$OUT" --bev-dir "$WORK/pandaset_input" --frames 0 38 75 \
     --json "$WORK/pandaset_input/statistics.json"
   echo "[main] mmdet3d dataset check (SequenceFrameDataset through the registry)"
-  $PY tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py --data-root "$OUT"
+  $PY tools/analysis_tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py --data-root "$OUT"
 else
   echo "[main] 1/5 skipped: no PandaSet sequence at $PANDASET (set PANDASET=...)"
 fi
 echo "[main] 2/5 synthetic benchmark -> $SYNTH/$BENCH (cached after the first run)"
-$PY tools/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
+$PY tools/dataset_converters/synth.py --preset "$BENCH" --out "$SYNTH" --workers 2
 for SPLIT in val test; do
   echo "[main] $([ $SPLIT = val ] && echo 3 || echo 4)/5 bench $SPLIT through $CONFIG" \
     "(models trained on bench train when missing) -> $WORK/$SPLIT"

@@ -9,10 +9,10 @@ class_names = ['Car', 'Pedestrian', 'Cyclist']
 detector = dict(type='simulated', preset='waymo_offline_v3', seed=0)
 # the bidirectional immortal tracker (TASK_UTILS; defaults: OFFLINE_SETTINGS, ours)
 tracker = dict(type='BidirectionalImmortalTracker')
-# the refiner's proposals: rescoring model (tools/rescore_tracks.py fit) and temporal
+# the refiner's proposals: rescoring model (tools/stage_tools/rescore_tracks.py fit) and temporal
 # smoothing window (boxes); both None: the tracks themselves
 proposals = dict(rescorer=None, smoothing_window=None)
-# track databases (tools/create_track_data.py options): crop growth (m), points per proposal
+# track databases (tools/dataset_converters/create_track_data.py options): crop growth (m), points per proposal
 track_data = dict(extra_width=2.0, max_points=1024, seed=0)
 # refiner: an mmdet3d config + checkpoint (TrackRefiner), Track TTA on or off, optional
 # cfg_options for its config; config None: no refiner, the labels are the proposals

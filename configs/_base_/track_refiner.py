@@ -8,7 +8,7 @@ voxel_size = [0.2, 0.2, 0.2]
 point_columns = 6  # x, y, z, intensity, extra column, time_enc (track databases)
 class_names = ['Car', 'Pedestrian', 'Cyclist']
 
-# data (track databases written by tools/create_track_data.py)
+# data (track databases written by tools/dataset_converters/create_track_data.py)
 train_manifest = 'work_dirs/trackdata/train/manifest.json'
 val_manifest = 'work_dirs/trackdata/val/manifest.json'
 val_seq_root = 'data/synthetic/bench/val'
@@ -86,7 +86,7 @@ tta_rotations = [dict(type='TrackTTAView', rotation=-2.0943951023931953),
 tta_pipeline = [dict(type='TestTimeAug', transforms=[tta_flips, [dict(type='PackTrackInputs')]])]
 tta_collate_fn = dict(type='collate_track_views')
 
-# Post-processing of refined tracks (tools/postprocess.py IN --seq-root SEQS --out OUT --config
+# Post-processing of refined tracks (tools/stage_tools/postprocess.py IN --seq-root SEQS --out OUT --config
 # THIS_CONFIG [--gt-base]), in order: remove boxes without LiDAR points, then TCO of vehicles
 # and cyclists exactly as the paper describes it (preset 'paper': k = 10 neighbours, frames
 # with > 60 points, crop height + 1 m, point-to-point ICP with 2 m correspondences, no trust

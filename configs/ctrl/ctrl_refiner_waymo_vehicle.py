@@ -1,8 +1,8 @@
 # CTRL refiner, Waymo vehicle (paper settings: ±256 m, 0.2 m voxels, official channels,
 # 24 epochs one-cycle AdamW lr 1e-3, 16 tracks per GPU, whole tracks; 8 GPUs in the paper:
 # torchrun --nproc_per_node 8 tools/train.py THIS_CONFIG --launcher pytorch).
-# Track databases: tools/create_track_data.py on the converted Waymo sequences and their
-# tracker output (tools/convert_sequences.py waymo ..., tools/track.py ...).
+# Track databases: tools/dataset_converters/create_track_data.py on the converted Waymo sequences and their
+# tracker output (tools/dataset_converters/convert_sequences.py waymo ..., tools/stage_tools/track.py ...).
 _base_ = ['../_base_/default_runtime.py', '../_base_/track_refiner.py']
 
 class_names = ['Car']

@@ -3,7 +3,7 @@
 # training (p = 0.2: half the neighbours dropped), none at test. The network is FSD's released
 # multi-frame recipe (fsd_waymoD1_1x_3f: 5 cm down-sampling, VFE 32/64, seg head 64/128;
 # everything else as fsd_waymoD1_1x), 12 epochs. Data: Waymo infos converted to sequences with
-#   python tools/convert_sequences.py waymo --infos data/waymo/waymo_infos_train.pkl ...
+#   python tools/dataset_converters/convert_sequences.py waymo --infos data/waymo/waymo_infos_train.pkl ...
 # 8 GPUs: torchrun --nproc_per_node 8 tools/train.py THIS_CONFIG --launcher pytorch
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 

@@ -53,7 +53,7 @@ train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)
 tta_pipeline = [dict(type='TrackPointSample', max_points=max_points_per_track),
                 dict(type='TestTimeAug',
                      transforms=[{{_base_.tta_flips}}, [dict(type='PackTrackInputs')]])]
-# Post-processing (tools/postprocess.py ... --config THIS_CONFIG): empty-box removal, then TCO
+# Post-processing (tools/stage_tools/postprocess.py ... --config THIS_CONFIG): empty-box removal, then TCO
 # with the 'sparse' preset (generalized ICP, 0.3 m correspondences, 0.1 m voxels, reference
 # gate; ctrl_plugin/postprocess/tco.py): the paper's point-to-point ICP with 2 m
 # correspondences moves accurate boxes by the registration's bias on sparse partial views.

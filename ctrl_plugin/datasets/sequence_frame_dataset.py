@@ -64,7 +64,8 @@ class SequenceFrameDataset(Det3DDataset):
         kwargs.setdefault('modality', dict(use_lidar=True, use_camera=False))
         if not os.path.isdir(data_root):
             raise FileNotFoundError(f'SequenceFrameDataset: data_root {data_root} does not '
-                                    'exist (convert data with tools/convert_sequences.py)')
+                                    'exist (convert data with '
+                                    'tools/dataset_converters/convert_sequences.py)')
         # Outside a Runner there may be no default scope; the pipeline's mmdet3d transforms
         # then resolve in the mmdet3d scope instead of failing in mmengine's root registry.
         scope = None if DefaultScope.get_current_instance() else 'mmdet3d'

@@ -1,6 +1,6 @@
 """TrackDataset: one item is one whole track (MIMO sample) from a track database manifest.
 
-The manifest (written by ``tools/create_track_data.py``) is a JSON file
+The manifest (written by ``tools/dataset_converters/create_track_data.py``) is a JSON file
 ``{"split": ..., "sequences": [{"name": ..., "file": "<seq>.npz", "tracks": T}, ...],
 "meta": {...}}``; files are relative to the manifest's directory. An item (before the
 pipeline) is a dict, everything in the track's reference pose (ego frame of its first frame):

@@ -32,7 +32,7 @@ Presets: ``waymo_offline_v3`` (the default: v2's detection and false-positive mo
 v3 box errors and scores), ``waymo_offline_v2`` (persistent FPs, overlapping scores) and
 ``waymo_offline`` (v1), the last two kept to reproduce earlier numbers. All were tuned on the
 ``bench`` train seeds only (v3 with ``benchmarks/bench_detector_realism.py``, the others with
-``tools/tune_simulated_detector.py``).
+``tools/analysis_tools/tune_simulated_detector.py``).
 
 Deterministic for a given ``seed`` and sequence name. Nothing here is used at inference
 of the later stages; it only writes detection files.
@@ -103,7 +103,8 @@ def _waymo_offline_models() -> Dict[int, ClassErrorModel]:
 class SimulatedDetectorConfig:
     """All parameters. The default (``waymo_offline``) was tuned on the ``bench`` **train**
     split (seeds 1–3; val seeds untouched) to vehicle L1 3D AP ≈ 0.79, in the range of an
-    offline detector on Waymo; the val numbers are reported by ``tools/evaluate.py``."""
+    offline detector on Waymo; the val numbers are reported by
+    ``tools/analysis_tools/evaluate.py``."""
 
     classes: Dict[int, ClassErrorModel] = field(default_factory=_waymo_offline_models)
     score_a: float = 6.0
@@ -122,7 +123,8 @@ class SimulatedDetectorConfig:
 
 def _v2() -> SimulatedDetectorConfig:
     """Preset ``waymo_offline_v2``: persistent clutter FPs, FP scores from the TP score
-    model (tuned on the bench train seeds with ``tools/tune_simulated_detector.py``)."""
+    model (tuned on the bench train seeds with
+    ``tools/analysis_tools/tune_simulated_detector.py``)."""
     return SimulatedDetectorConfig(
         fp_per_frame=0.8, fp_quality_beta=(2.0, 4.0),
         persistent=PersistentClutterConfig(rate=2.5, class_probs=(0.55, 0.3, 0.15),

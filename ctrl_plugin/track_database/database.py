@@ -62,7 +62,7 @@ class TrackDatabase:
                    if k not in self.data]
         if missing:
             raise ValueError(f'track database {self.path}: missing field(s) {missing}; rebuild '
-                             'it with tools/create_track_data.py --overwrite')
+                             'it with tools/dataset_converters/create_track_data.py --overwrite')
         self.meta = json.loads(str(self.data['meta']))
         for key, rows in (('prop_offsets', len(self.data['prop_boxes'])),
                           ('pts_offsets', len(self.data['points']))):

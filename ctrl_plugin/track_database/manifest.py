@@ -1,4 +1,5 @@
-"""The track-database manifest of a split (written by ``tools/create_track_data.py``).
+"""The track-database manifest of a split (written by
+``tools/dataset_converters/create_track_data.py``).
 
 ``{"split": str, "sequences": [{"name": str, "file": "<seq>.npz", "tracks": int}, ...],
 "meta": {...}}``; ``file`` is relative to the manifest's directory.
@@ -19,7 +20,7 @@ def read_manifest(path: Union[str, os.PathLike]) -> dict:
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f'manifest {path} does not exist (build it with '
-                                'tools/create_track_data.py)')
+                                'tools/dataset_converters/create_track_data.py)')
     try:
         with open(path) as fh:
             data = json.load(fh)

@@ -171,7 +171,8 @@ def test_registered_optimizer_on_a_written_sequence(tmp_path):
 
 
 def test_shape_picture_before_after_and_gt(tmp_path):
-    """tools/plot_tco_shapes.py draws the stacked shapes of a track before / after TCO and by
+    """tools/analysis_tools/plot_tco_shapes.py draws the stacked shapes of a track before / after
+    TCO and by
     its GT boxes; the TCO boxes stack the rigid shape tighter than the noisy ones."""
 
     from ctrl_plugin.postprocess import crop_track_points

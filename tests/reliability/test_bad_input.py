@@ -321,7 +321,10 @@ def test_keys_of_an_mmdet3d_model_zoo_base_are_known(tmp_path):
 
 # ---- the tools' error exit ------------------------------------------------------------------
 def run_tool(name, *argv, env=None):
-    return subprocess.run([sys.executable, str(REPO / 'tools' / f'{name}.py'), *argv],
+    path = REPO / 'tools' / f'{name}.py'
+    if not path.is_file():
+        (path,) = (REPO / 'tools').glob(f'*/{name}.py')
+    return subprocess.run([sys.executable, str(path), *argv],
                           cwd=REPO, capture_output=True, text=True, timeout=300,
                           env=dict(os.environ, **(env or {})))
 

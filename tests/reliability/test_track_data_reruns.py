@@ -1,4 +1,5 @@
-"""tools/create_track_data.py reruns: finished databases are recognised without a manifest (a
+"""tools/dataset_converters/create_track_data.py reruns: finished databases are recognised without
+a manifest (a
 SIGKILL before the end), other options or a changed TrackSet redo that database and say so."""
 import json
 

@@ -1,4 +1,5 @@
-"""tools/box_shift.py: the change between two stages' boxes, in the earlier box's frame."""
+"""tools/analysis_tools/box_shift.py: the change between two stages' boxes, in the earlier
+box's frame."""
 import math
 
 import numpy as np

@@ -40,7 +40,8 @@ def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
 
 
 def check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work):
-    """tools/test.py --tta (TrackTTAModel over the double flip) and tools/postprocess.py on
+    """tools/test.py --tta (TrackTTAModel over the double flip) and
+    tools/stage_tools/postprocess.py on
     its output (the config's steps; then TCO with GT base boxes, resumable)."""
     import json
     tta_opts = [o for o in opts if not o.startswith('test_evaluator.out_dir')]

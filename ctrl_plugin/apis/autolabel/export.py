@@ -130,7 +130,8 @@ def write_det3d_samples(path: str, seq: Sequence, trackset: TrackSet,
 def write_waymo_npz(path: str, sequences: List[Sequence], tracksets: List[TrackSet],
                     provenance: Optional[dict] = None,
                     proposals: Optional[List[Optional[Dict[tuple, float]]]] = None) -> str:
-    """The Waymo-style interchange npz of all tracks (``tools/evaluate.py --dump-npz``
+    """The Waymo-style interchange npz of all tracks (``tools/analysis_tools/evaluate.py
+    --dump-npz``
     layout; the ``provenance`` as its JSON ``meta`` member, the refiner's input scores as
     ``proposal_score``: one :func:`proposal_scores` lookup per trackset, None: the scores)."""
     from ...evaluation.functional import trackset_eval_set

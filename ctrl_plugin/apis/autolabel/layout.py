@@ -77,7 +77,8 @@ class RunLayout:
 
     @property
     def waymo_pred(self) -> str:
-        """The Waymo-style prediction file (``tools/evaluate.py --dump-npz`` layout)."""
+        """The Waymo-style prediction file (``tools/analysis_tools/evaluate.py --dump-npz``
+        layout)."""
         return self.path('waymo_pred.npz')
 
     @property

@@ -1,6 +1,6 @@
-"""The keyed resume of the auto-labeller for the stage tools (``tools/track.py``,
-``tools/smooth_tracks.py``, …): one output per sequence, each with its key file (the stage's
-settings chained with the keys of its input files, :mod:`.records`).
+"""The keyed resume of the auto-labeller for the stage tools (``tools/stage_tools/*.py``,
+``tools/dataset_converters/create_track_data.py``): one output per sequence, each with its
+key file (the stage's settings chained with the keys of its input files, :mod:`.records`).
 
 A rerun keeps an output whose key matches, and redoes — saying so — one whose settings or
 input changed (never a silent stale result); ``overwrite`` redoes everything.

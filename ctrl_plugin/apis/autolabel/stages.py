@@ -101,7 +101,8 @@ def track(seq: Sequence, detections: SequenceDetections, cfg: dict) -> TrackSet:
 def proposals(trackset: TrackSet, cfg: Optional[ProposalSettings]) -> TrackSet:
     """The refiner's proposals: rescoring first (``cfg.rescorer``), then temporal smoothing
     (``cfg.smoothing_window``); neither: the tracks themselves. The rescorer file is a
-    pickle written by ``tools/rescore_tracks.py`` or the training (load only files you wrote
+    pickle written by ``tools/stage_tools/rescore_tracks.py`` or the training (load only files you
+    wrote
     yourself)."""
     if cfg is None or not (cfg.rescorer or cfg.smoothing_window):
         return trackset
@@ -116,7 +117,8 @@ def proposals(trackset: TrackSet, cfg: Optional[ProposalSettings]) -> TrackSet:
 
 def build_track_data(seq: Sequence, trackset: TrackSet, out_path: str, options: dict) -> dict:
     """Write the track database of ``trackset`` to ``out_path``; returns its manifest entry.
-    ``options``: ``extra_width``, ``max_points``, ``seed`` (as ``tools/create_track_data.py``;
+    ``options``: ``extra_width``, ``max_points``, ``seed`` (as
+    ``tools/dataset_converters/create_track_data.py``;
     GT is attached when every frame has it)."""
     from ...track_database import build_sequence_track_data, write_database
     kw = dict(options)

@@ -116,7 +116,8 @@ def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
 
 def load_stage_metrics(specs: Seq[str], option: str = '--stage') -> List[Tuple[str, dict]]:
     """``[(name, flat metrics)]`` from ``NAME=path/to/metrics.json`` specs (the JSONs of
-    ``tools/evaluate.py --json``); ``SystemExit`` naming ``option`` for a malformed spec or a
+    ``tools/analysis_tools/evaluate.py --json``); ``SystemExit`` naming ``option`` for a malformed
+    spec or a
     missing file."""
     stages = []
     for spec in specs:
@@ -124,8 +125,8 @@ def load_stage_metrics(specs: Seq[str], option: str = '--stage') -> List[Tuple[s
         if not sep or not name or not path:
             raise SystemExit(f'{option} {spec!r}: expected NAME=path/to/metrics.json')
         if not os.path.isfile(path):
-            raise SystemExit(f'{option} {name}: {path} does not exist (run tools/evaluate.py '
-                             f'--json {path} first)')
+            raise SystemExit(f'{option} {name}: {path} does not exist (run '
+                             f'tools/analysis_tools/evaluate.py --json {path} first)')
         with open(path) as fh:
             stages.append((name, json.load(fh)))
     return stages

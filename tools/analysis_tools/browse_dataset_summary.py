@@ -2,7 +2,7 @@
 
 Example::
 
-    python tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py \
+    python tools/analysis_tools/browse_dataset_summary.py configs/smoke/sequence_frames_smoke.py \
         --data-root data/sequences
 
 Runs every sample of the train and test datasets through its pipeline (progress bar) and

@@ -2,9 +2,9 @@
 
 Examples::
 
-    python tools/rescore_tracks.py fit work_dirs/main/tracks/train \
+    python tools/stage_tools/rescore_tracks.py fit work_dirs/main/tracks/train \
         --seq-root data/synthetic/bench/train --model work_dirs/main/rescorer.pkl
-    python tools/rescore_tracks.py apply work_dirs/main/tracks/val \
+    python tools/stage_tools/rescore_tracks.py apply work_dirs/main/tracks/val \
         --model work_dirs/main/rescorer.pkl --out work_dirs/main/rescored/val
 
 ``fit`` labels each training track from the GT of its sequence
@@ -15,7 +15,7 @@ model that saw it: the sequences are split into ``--folds`` groups, each rescore
 fitted on the others (for refiner proposals whose scores must look like those of unseen
 data)::
 
-    python tools/rescore_tracks.py crossfit work_dirs/main/tracks/train \
+    python tools/stage_tools/rescore_tracks.py crossfit work_dirs/main/tracks/train \
         --seq-root data/synthetic/bench/train --out work_dirs/main/rescored/train \
         [--model work_dirs/main/rescorer.pkl]
 

@@ -1,7 +1,7 @@
 """How far one stage moved another stage's boxes: per class, the rms of the change of the
 boxes of the same track and frame, in the earlier box's frame.
 
-    python tools/box_shift.py work_dirs/main/simulated/val/proposals \
+    python tools/analysis_tools/box_shift.py work_dirs/main/simulated/val/proposals \
         work_dirs/main/simulated/val/refined
 
 Both arguments are directories of ``<sequence>.npz`` TrackSets (world-frame boxes); tracks

@@ -2,7 +2,7 @@
 
 Example::
 
-    python tools/create_track_data.py --seq-root data/synthetic/bench/val \
+    python tools/dataset_converters/create_track_data.py --seq-root data/synthetic/bench/val \
         --tracks work_dirs/main/tracks/val --out work_dirs/trackdata/val --split val
 
 Writes ``<out>/<sequence>.npz`` (see ``ctrl_plugin/track_database/database.py``) and

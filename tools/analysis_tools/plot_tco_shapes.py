@@ -3,7 +3,8 @@ GT boxes), one PNG.
 
 Example::
 
-    python tools/plot_tco_shapes.py --seq-root data/synthetic/bench/val --sequence synth_01001 \
+    python tools/analysis_tools/plot_tco_shapes.py --seq-root data/synthetic/bench/val --sequence \
+        synth_01001 \
         --before W/post_empty/val --after W/post_tco_gt/val --out W/tco_shapes_val.png
 
 Each frame's points inside its box (grown 1 m in height, as TCO crops) are expressed in that

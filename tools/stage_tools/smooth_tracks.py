@@ -2,7 +2,8 @@
 
 Example::
 
-    python tools/smooth_tracks.py work_dirs/main/tracks/val --out work_dirs/main/smoothed/val
+    python tools/stage_tools/smooth_tracks.py work_dirs/main/tracks/val --out \
+        work_dirs/main/smoothed/val
 
 The auto-labeller's proposal stage with smoothing only, and its keyed resume: an output made
 with the same window from the same TrackSet is kept, one made otherwise is redone (and

@@ -3,9 +3,11 @@
 Examples::
 
     # PandaSet (one sequence directory, or a directory of them)
-    python tools/convert_sequences.py pandaset ../shared/data/pandaset_002 --out data/sequences
+    python tools/dataset_converters/convert_sequences.py pandaset \
+        ../shared/data/pandaset_002 --out data/sequences
     # mmdet3d Waymo infos + their point files (points copied; --no-copy-points references them)
-    python tools/convert_sequences.py waymo data/waymo/kitti_format/waymo_infos_val.pkl \
+    python tools/dataset_converters/convert_sequences.py waymo \
+        data/waymo/kitti_format/waymo_infos_val.pkl \
         --points-dir data/waymo/kitti_format/training/velodyne --out data/sequences_waymo_val
 
 Each sequence is written atomically (a temporary directory swapped in when complete); existing

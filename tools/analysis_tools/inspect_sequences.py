@@ -2,7 +2,8 @@
 
 Example::
 
-    python tools/inspect_sequences.py data/sequences --bev-dir work_dirs/inspect --frames 0 40
+    python tools/analysis_tools/inspect_sequences.py data/sequences --bev-dir work_dirs/inspect \
+        --frames 0 40
 
 Prints one row per (sequence, class): frames, duration, points per frame, GT boxes, tracks,
 median points per box, LEVEL_2 and empty-box shares; writes ``<bev-dir>/<seq>_<frame>.png``.

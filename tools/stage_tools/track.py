@@ -2,9 +2,9 @@
 
 Examples::
 
-    python tools/track.py work_dirs/dets/val --seq-root data/synthetic/bench/val \
+    python tools/stage_tools/track.py work_dirs/dets/val --seq-root data/synthetic/bench/val \
         --out work_dirs/tracks/val
-    torchrun --nproc_per_node 2 tools/track.py DETS --seq-root SEQS --out OUT \
+    torchrun --nproc_per_node 2 tools/stage_tools/track.py DETS --seq-root SEQS --out OUT \
         --launcher pytorch          # sequences sharded by rank
 
 ``DETECTIONS`` is a directory of ``<sequence>.npz`` detection files; timestamps and poses come

@@ -2,8 +2,9 @@
 
 Examples::
 
-    python tools/synth.py --preset bench --out data/synthetic        # 8 train + 4 val × 200
-    python tools/synth.py --preset tiny --out data/synthetic --workers 1
+    # 8 train + 4 val + 4 test sequences × 200 frames
+    python tools/dataset_converters/synth.py --preset bench --out data/synthetic
+    python tools/dataset_converters/synth.py --preset tiny --out data/synthetic --workers 1
 
 Writes ``<out>/<preset>/<split>/synth_<seed>/``; sequences already there are reused (cache)
 unless ``--overwrite``. With ``--workers N`` sequences are generated in N processes (one

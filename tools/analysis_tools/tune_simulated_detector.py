@@ -1,6 +1,6 @@
 """Statistics that the simulated detector presets are tuned to, on the given (train) sequences.
 
-    python tools/tune_simulated_detector.py data/synthetic/bench/train \
+    python tools/analysis_tools/tune_simulated_detector.py data/synthetic/bench/train \
         [--presets waymo_offline waymo_offline_v2] [--max-sequences 3]
 
 Per preset, one table row each (all on the sequences given — tune on **train** seeds only):

@@ -3,10 +3,11 @@
 Examples::
 
     # the config's `postprocess` steps (configs/_base_/track_refiner.py: empty removal, TCO)
-    python tools/postprocess.py work_dirs/x/refined/val --seq-root data/synthetic/bench/val \
+    python tools/stage_tools/postprocess.py work_dirs/x/refined/val --seq-root \
+        data/synthetic/bench/val \
         --out work_dirs/x/post/val --config configs/synthetic/ctrl_refiner_synthetic.py
     # one step, TCO with one GT box per track (the paper's semi-automatic setting)
-    python tools/postprocess.py IN --seq-root SEQS --out OUT --steps tco --gt-base
+    python tools/stage_tools/postprocess.py IN --seq-root SEQS --out OUT --steps tco --gt-base
 
 Steps are TASK_UTILS configs run in order on each sequence (``EmptyBoxRemover``,
 ``TrackCoherenceOptimizer``). ``--config`` takes the list ``postprocess`` of an mmdet3d

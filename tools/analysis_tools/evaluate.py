@@ -2,8 +2,8 @@
 
 Examples::
 
-    python tools/evaluate.py --gt data/synthetic/bench/val --pred work_dirs/dets/val
-    python tools/evaluate.py --gt data/sequences --pred work_dirs/tracks \
+    python tools/analysis_tools/evaluate.py --gt data/synthetic/bench/val --pred work_dirs/dets/val
+    python tools/analysis_tools/evaluate.py --gt data/sequences --pred work_dirs/tracks \
         --json work_dirs/eval.json --dump-npz work_dirs/npz
 
 ``--pred`` is a directory of per-sequence ``.npz`` files: detections

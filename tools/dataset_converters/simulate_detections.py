@@ -2,11 +2,13 @@
 
 Example::
 
-    python tools/simulate_detections.py data/synthetic/bench/val --out work_dirs/dets/val
+    python tools/dataset_converters/simulate_detections.py data/synthetic/bench/val --out \
+        work_dirs/dets/val
 
 Or convert real mmdet3d predictions (a ``DumpResults`` pickle of a test run) instead::
 
-    python tools/simulate_detections.py data/sequences --from-results results.pkl --out DIR
+    python tools/dataset_converters/simulate_detections.py data/sequences --from-results \
+        results.pkl --out DIR
 """
 import argparse
 import os

@@ -1,10 +1,12 @@
 """Print one table comparing pipeline stages from the metric JSON files of
-``tools/evaluate.py --json`` (flat ``<Class>/<metric>`` keys: fractions in [0, 1], except the
+``tools/analysis_tools/evaluate.py --json`` (flat ``<Class>/<metric>`` keys: fractions in [0, 1],
+except the
 ``*_%`` inspection keys, already percentages). Everything is printed in percent.
 
 Example::
 
-    python tools/compare_results.py --stage "base detections=work_dirs/main/dets/val_eval.json" \
+    python tools/analysis_tools/compare_results.py \
+        --stage "base detections=work_dirs/main/dets/val_eval.json" \
         --stage "tracks=work_dirs/main/tracks/val_eval.json" \
         --stage "refined=work_dirs/main/refined/val_eval.json" --reference tracks
 """

@@ -84,8 +84,8 @@ def test_exact_flip_aph_golden_mixed_scores():
 
 def test_aph_golden_square_boxes_quarter_turn():
     # square boxes turned by π/2: IoU 1, heading accuracy 0.5. The official APH weights only
-    # the precision: points (recall 1, precision 0.5) and (0, 1) → APH 0.5 (the heading-
-    # weighted recall of the old rule gives (0.5, 0.5) → 0.25)
+    # the precision: points (recall 1, precision 0.5) and (0, 1) → APH 0.5 (a heading-
+    # weighted recall would give (0.5, 0.5) → 0.25)
     b = np.array([[x * 10.0, 0, 0, 2.0, 2.0, 1.6, 0.3] for x in range(5)])
     turned = b.copy()
     turned[:, 6] += math.pi / 2
@@ -94,10 +94,6 @@ def test_aph_golden_square_boxes_quarter_turn():
     res = evaluate_detection(gt, pred)
     assert res.ap[('Car', 2)] == pytest.approx(1.0)
     assert res.aph[('Car', 2)] == pytest.approx(0.5, abs=1e-9)
-    old = evaluate_detection(gt, pred, aph_recall='heading')
-    assert old.aph[('Car', 2)] == pytest.approx(0.25, abs=1e-9)
-    with pytest.raises(ValueError, match='aph recall'):
-        evaluate_detection(gt, pred, aph_recall='weighted')
 
 
 def test_class_with_gt_and_no_predictions_is_zero_and_counts_in_mean():

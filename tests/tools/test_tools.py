@@ -66,8 +66,8 @@ def test_synth_simulate_evaluate_chain(tmp_path, capsys):
     assert 0.0 <= flat['Car/L1_3D_AP'] <= 1.0
     # the synthetic sequence of 4 frames has no cyclist: null, not a bare NaN token
     assert all(v is None or isinstance(v, float) for v in flat.values())
-    assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--aph-recall',
-                    'heading']) == 0
+    assert ev.main(['--gt', str(gt), '--pred', str(tmp_path / 'dets'), '--mot-rules',
+                    'motmetrics']) == 0
     # a prediction file of a sequence that is not in the GT: an error, or with --allow-extra
     # a warning naming it
     import shutil

@@ -40,12 +40,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--allow-extra', action='store_true',
                         help='warn (instead of failing) when --pred holds files of sequences '
                         'that are not in --gt')
-    parser.add_argument('--aph-recall', default='plain', choices=('plain', 'heading'),
-                        help='APH recall: plain TP/(TP+FN) as the official op (default) or '
-                        'heading-weighted (this project\'s earlier rule)')
     parser.add_argument('--mot-rules', default='waymo', choices=('waymo', 'motmetrics'),
                         help="MOT mismatch rule and reporting: the official op's (default) "
-                        "or py-motmetrics'")
+                        "or py-motmetrics' (the cross-check reference)")
     return parser.parse_args(argv)
 
 
@@ -89,8 +86,7 @@ def main(argv=None) -> int:
     gt = gt_eval_set(sequences)
     pred = (trackset_eval_set(sequences, items) if kind == 'tracks'
             else detections_eval_set(sequences, items))
-    report = evaluate_all(gt, pred, with_mot=kind == 'tracks', aph_recall=args.aph_recall,
-                          mot_rules=args.mot_rules)
+    report = evaluate_all(gt, pred, with_mot=kind == 'tracks', mot_rules=args.mot_rules)
     title = args.title or f'{kind} of {args.pred} vs {args.gt} ({len(sequences)} sequences)'
     print(report.table(title))
     if args.json:

@@ -21,9 +21,7 @@ The semantics follow the official Waymo implementation (docs/design.md, "Evaluat
   ``recall = TP / (TP + FN)`` (0 without GT); a point with recall 0 gets precision 1.
   **APH** uses the heading-weighted precision ``Σ accuracy / (TP + FP)`` with the *plain*
   recall ``TP / (TP + FN)``: the official op weights only the precision ("none of the
-  existing matcher implementations takes heading accuracy into account"). With
-  ``aph_recall='heading'`` the recall is heading-weighted too (this project's earlier rule,
-  kept only to reproduce old numbers: 2–5 points lower).
+  existing matcher implementations takes heading accuracy into account").
 * AP from the (recall, precision) points (:func:`average_precision`): the max precision per
   distinct recall, plus ``(0, 1)``; from high recall to low the running max precision (the
   monotone envelope), with points inserted every 0.05 of recall inside gaps larger than
@@ -149,17 +147,10 @@ class ClassCurve:
         """Average precision."""
         return average_precision(self.recall, self.precision)
 
-    def aph(self, recall: str = 'plain') -> float:
-        """Heading-weighted average precision.
-
-        Args:
-            recall: ``'plain'`` (official: heading weights only the precision) or
-                ``'heading'`` (heading-weighted recall too; the old project rule).
-        """
-        if recall not in ('plain', 'heading'):
-            raise ValueError(f"aph recall must be 'plain' or 'heading', got {recall!r}")
-        rec = self.recall if recall == 'plain' else _ratio(self.tp_heading, self.tp + self.fn)
-        return average_precision(rec, self._precision(self.tp_heading, rec))
+    def aph(self) -> float:
+        """Heading-weighted average precision (as the official op: the heading accuracy
+        weights the precision only, the recall is the plain one)."""
+        return average_precision(self.recall, self._precision(self.tp_heading, self.recall))
 
 
 @dataclass
@@ -311,8 +302,7 @@ def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
                        thresholds: Dict[str, float] = None,
                        classes: Seq[str] = CLASSES,
                        cutoffs: np.ndarray = DEFAULT_CUTOFFS,
-                       pairs: Dict[int, tuple] = None,
-                       aph_recall: str = 'plain') -> DetectionResult:
+                       pairs: Dict[int, tuple] = None) -> DetectionResult:
     """AP/APH of ``pred`` against ``gt`` for every class and both levels.
 
     Args:
@@ -323,7 +313,6 @@ def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
         cutoffs: ascending score cutoffs.
         pairs: ``{label: class_pairs(gt, pred, label)}`` computed once and shared by several
             calls (optional).
-        aph_recall: ``'plain'`` (official, default) or ``'heading'`` (see module doc).
     """
     if iou_type not in ('3d', 'bev'):
         raise ValueError(f"iou_type must be '3d' or 'bev', got {iou_type!r}")
@@ -339,5 +328,5 @@ def evaluate_detection(gt: EvalSet, pred: EvalSet, iou_type: str = '3d',
             result.num_gt[key] = int((~level2).sum() if level == 1 else level2.size)
             has_gt = result.num_gt[key] > 0
             result.ap[key] = curve.ap() if has_gt else float('nan')
-            result.aph[key] = curve.aph(aph_recall) if has_gt else float('nan')
+            result.aph[key] = curve.aph() if has_gt else float('nan')
     return result

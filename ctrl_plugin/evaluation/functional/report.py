@@ -90,24 +90,20 @@ class EvaluationReport:
 
 
 def evaluate_all(gt: EvalSet, pred: EvalSet, classes: Seq[str] = CLASSES,
-                 with_mot: Optional[bool] = None, aph_recall: str = 'plain',
+                 with_mot: Optional[bool] = None,
                  mot_rules: str = 'waymo') -> EvaluationReport:
     """Detection (3D, strict 3D, BEV), inspection and — when ``pred`` has track ids
     (``with_mot=None``: all ``≥ 0``) — MOT metrics.
 
-    ``aph_recall`` and ``mot_rules`` default to the official semantics (see
-    :func:`~.detection.evaluate_detection` and :func:`~.mot.evaluate_mot`); the other values
-    reproduce numbers of the project's earlier, unofficial rules."""
+    ``mot_rules`` defaults to the official semantics; ``'motmetrics'`` is py-motmetrics'
+    mismatch rule, the cross-check reference (:func:`~.mot.evaluate_mot`)."""
     if with_mot is None:
         with_mot = len(pred) > 0 and bool((pred.track_ids >= 0).all())
     pairs = {label: class_pairs(gt, pred, label) for label in range(len(classes))}
     return EvaluationReport(
-        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes, pairs=pairs,
-                                  aph_recall=aph_recall),
-        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes, pairs=pairs,
-                                         aph_recall=aph_recall),
-        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes, pairs=pairs,
-                                   aph_recall=aph_recall),
+        det_3d=evaluate_detection(gt, pred, '3d', DEFAULT_IOU, classes, pairs=pairs),
+        det_3d_strict=evaluate_detection(gt, pred, '3d', STRICT_IOU, classes, pairs=pairs),
+        det_bev=evaluate_detection(gt, pred, 'bev', DEFAULT_IOU, classes, pairs=pairs),
         inspection=evaluate_inspection(gt, pred, classes, pairs=pairs),
         mot=evaluate_mot(gt, pred, classes=classes, pairs=pairs, rules=mot_rules)
         if with_mot else None,

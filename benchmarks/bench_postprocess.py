@@ -1,4 +1,4 @@
-"""Post-processing (issue 12): Track TTA, empty-box removal and TCO against the refined tracks.
+"""Post-processing: Track TTA, empty-box removal and TCO against the refined tracks.
 
 From the metric JSONs of ``tools/analysis_tools/evaluate.py --json`` and the stats JSONs of
 ``tools/stage_tools/postprocess.py --json`` (``benchmarks/run_all_stages.sh`` writes them)::

@@ -7,7 +7,7 @@ Quality (from the metric JSONs that ``tools/analysis_tools/evaluate.py --json`` 
         --baseline rescoring=W/rescored/test_eval.json \
         --baseline "smoothing + rescoring=W/smoothed_rescored/test_eval.json"
 
-Targets (issue 11, meant for the **test** split): for every class, refined L2 APH ≥ the best
+Targets (meant for the **test** split): for every class, refined L2 APH ≥ the best
 points-free baseline + 2 and strict-IoU L2 AP ≥ the best baseline's; vehicle (Car) L2 APH ≥
 the tracks + 6. Every class and stage is printed.
 

@@ -6,7 +6,7 @@
 
 Tracks the detections of each named sequence (``<detections>/<sequence>.npz``, the
 auto-labeller's detector stage output; boxes ego frame ``(x, y, z_bottom, l, w, h, yaw)``)
-with the default tracker (``BidirectionalImmortalTracker``, issue-15 settings) at every
+with the default tracker (``BidirectionalImmortalTracker``, our settings) at every
 ``score_threshold`` (detections below it ignored) and scores the tracks against the GT of the
 sequences: number of tracks and track boxes, L2 3D APH and T-FN per class (the project's
 Waymo-rule evaluator; T-FN is the paper's inspection metric). Use train or val sequences, never

@@ -8,7 +8,7 @@ one TrackSet of ``boxes`` boxes (tracks of 50 boxes: ``boxes / frames`` per fram
 GT box or a false positive) into a temporary directory, then runs
 ``tools/analysis_tools/evaluate.py`` on them
 in a child process and reads the child's peak resident memory (``getrusage``) and wall time.
-Target (issue 16): 10⁶ boxes load and evaluate in < 2 GiB and < 30 s (2 CPU cores). Prints a
+Target: 10⁶ boxes load and evaluate in < 2 GiB and < 30 s (2 CPU cores). Prints a
 table; exits 1 when a target is missed.
 """
 import argparse

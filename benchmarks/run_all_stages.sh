@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The stage-by-stage benchmark of the synthetic bench (before issue 14 this was the main job;
+# The stage-by-stage benchmark of the synthetic bench (the main job before the one-command auto-labeller;
 # the main job, tools/run_main.sh, now runs the same chain through tools/autolabel.py). It keeps
 # what auto-labelling does not: every stage as its own CLI with its outputs on disk, the
 # ablations (refined without TTA, TCO with one GT box per track), the refiner's and the
@@ -13,7 +13,7 @@
 #   3. train the track-centric refiner on the train split (configs/synthetic/
 #      ctrl_refiner_synthetic.py; reused when its final checkpoint exists, REFINER_RETRAIN=1
 #      trains again);
-#   4. per evaluation split (val, then test): refine; post-process (issue 12): refine again
+#   4. per evaluation split (val, then test): refine; post-process: refine again
 #      with Track TTA (double flip), remove empty boxes, TCO automatic and with one GT box per
 #      track (the semi-automatic setting); one all-stages table, the refiner's quality
 #      targets and the post-processing targets (benchmarks/bench_postprocess.py);
@@ -24,7 +24,7 @@
 # smoothed_rescored (default: the best points-free baseline, smoothing of the rescored
 # tracks; the train split's tracks are rescored by 2-fold cross-fitting), smoothed, or
 # tracks (the raw tracker output, as the paper). TRACKER=paper tracks with the paper's
-# settings (PAPER_SETTINGS; work dir suffix _paper_tracker) instead of the issue-15 defaults.
+# settings (PAPER_SETTINGS; work dir suffix _paper_tracker) instead of our defaults.
 # The refiner checkpoint is reused only when it was trained on the same train proposals.
 set -euo pipefail
 cd "$(dirname "$0")/.."  # the repository root
@@ -36,7 +36,7 @@ DETECTOR=${DETECTOR:-waymo_offline_v3}
 PROPOSALS=${PROPOSALS:-smoothed_rescored}
 TRACKER=${TRACKER:-default}
 case "$TRACKER" in default|paper) ;;
-  *) echo "TRACKER must be default (the issue-15 settings) or paper"; exit 2;; esac
+  *) echo "TRACKER must be default (our settings) or paper"; exit 2;; esac
 case "$PROPOSALS" in tracks|smoothed|smoothed_rescored) ;;
   *) echo "PROPOSALS must be tracks, smoothed or smoothed_rescored"; exit 2;; esac
 WORK=${WORK:-work_dirs/main/${DETECTOR}_$PROPOSALS}

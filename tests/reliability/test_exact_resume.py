@@ -1,4 +1,4 @@
-"""A training run resumed from a checkpoint equals an uninterrupted one (issue 16): the
+"""A training run resumed from a checkpoint equals an uninterrupted one: the
 augmentation is seeded per (epoch, sample) by EpochSeededSampler + TrackDataset, the
 main-process randomness per iteration by IterationSeedHook."""
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""Every reader names the file and field of bad input (issue 16); each case asserts the error
+"""Every reader names the file and field of bad input; each case asserts the error
 type and that the message names what is wrong."""
 import pickle
 import shutil

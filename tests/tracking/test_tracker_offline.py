@@ -9,7 +9,7 @@ from ctrl_plugin.tracking.bidirectional_immortal_tracker import OFFLINE_SETTINGS
 
 
 def tracker(**kw):
-    """The offline settings (issue 15) unless overridden."""
+    """The offline settings unless overridden."""
     return TASK_UTILS.build(dict(type='BidirectionalImmortalTracker',
                                  **dict(OFFLINE_SETTINGS, **kw)))
 

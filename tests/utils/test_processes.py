@@ -1,4 +1,4 @@
-"""Pool workers end with their parent (issue 16: no orphans after a SIGKILL)."""
+"""Pool workers end with their parent (no orphans after a SIGKILL)."""
 import os
 import signal
 import subprocess

@@ -28,6 +28,8 @@ def test_configs_exist():
 @pytest.mark.parametrize('path', CONFIGS, ids=lambda p: str(p.relative_to(CONFIG_DIR)))
 def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, tmp_path):
     for base in _bases(path):
+        if base.startswith('mmdet3d::'):  # a config of mmdet3d's model zoo, as shipped
+            continue
         assert not _bases((path.parent / base).resolve()), f'{path}: more than one _base_ level'
     cfg = Config.fromfile(str(path))
     if path.parent.name != '_base_' or path.name in ('default_runtime.py', 'autolabel.py'):
@@ -103,7 +105,9 @@ def test_config_builds(path, tiny_sequence, tiny_track_db, tiny_waymo_track_db, 
                 ev['seq_root'] = str(seq_root)
             METRICS.build(ev)
     if 'default_hooks' in cfg:  # the shared runtime: every hook builds
-        from mmdet3d.registry import HOOKS
+        from mmdet3d.registry import HOOKS, VISUALIZERS
+        if 'visualizer' in cfg:  # the visualization hook needs the runner's visualizer
+            VISUALIZERS.build(dict(cfg.visualizer, name=f'visualizer_{path.stem}'))
         for hook in cfg.default_hooks.values():
             HOOKS.build(hook)
         built += 1

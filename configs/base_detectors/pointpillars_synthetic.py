@@ -18,7 +18,6 @@ default_scope = 'mmdet3d'
 # largest stride)
 point_cloud_range = [-74.88, -74.88, -2.0, 74.88, 74.88, 4.0]
 voxel_size = [0.48, 0.48, 6.0]
-bev_cells = [312, 312]  # (x and y range) / voxel size
 class_names = ['Car', 'Pedestrian', 'Cyclist']
 metainfo = dict(classes=class_names)
 load_dim = 5  # float32 columns of the point files (x, y, z, intensity, one extra)
@@ -32,7 +31,7 @@ model = dict(
                                             voxel_size=voxel_size, max_voxels=(16000, 16000))),
     pts_voxel_encoder=dict(in_channels=use_dim, voxel_size=voxel_size,
                            point_cloud_range=point_cloud_range),
-    pts_middle_encoder=dict(output_shape=bev_cells))
+    pts_middle_encoder=dict(output_shape=[312, 312]))  # BEV cells: range / voxel size
 
 meta_keys = ('sample_idx', 'sequence_name', 'frame_idx', 'timestamp', 'ego2global',
              'lidar_path', 'num_pts_feats', 'box_mode_3d', 'box_type_3d', 'pcd_trans',

@@ -74,9 +74,14 @@ def main(argv=None) -> int:
         jobs.append(KeyedJob(name, out_path, kw, (track_path, os.path.join(seq_dir, INFO_FILE)),
                              (seq_dir, track_path, out_path, kw)))
 
-    def write_manifest(*_) -> None:
-        entries = [e for e in (recorded_counts(j.out_path) for j in jobs) if e.get('name')]
-        manifest = dict(split=args.split, sequences=entries,
+    # the entries recorded by earlier runs (the key files), replaced as sequences finish
+    entries = {j.name: recorded_counts(j.out_path) for j in jobs}
+
+    def write_manifest(job=None, entry=None) -> None:
+        if job is not None:
+            entries[job.name] = entry
+        manifest = dict(split=args.split,
+                        sequences=[entries[j.name] for j in jobs if entries[j.name].get('name')],
                         meta=dict(kw, seq_root=os.path.abspath(args.seq_root)))
         with atomic_write(manifest_path, 'w') as fh:
             json.dump(manifest, fh, indent=1)

@@ -46,9 +46,10 @@ def run_keyed(jobs: List[KeyedJob], fn: Callable, workers: int, *,
     processes); ``fn`` writes ``job.out_path`` and returns its counts
     (:func:`~.records.counts_of` of what it wrote), which go into the key file;
     ``on_result(job, counts)`` is called in this process after each key file."""
-    todo, redone = [], []
+    todo, redone, keys = [], [], {}
     for j in jobs:
-        if not overwrite and up_to_date(j.out_path, j.key):
+        keys[j.out_path] = j.key  # the input files are hashed once per job
+        if not overwrite and up_to_date(j.out_path, keys[j.out_path]):
             continue
         if os.path.exists(j.out_path) and not overwrite:
             redone.append(j.name)
@@ -61,7 +62,7 @@ def run_keyed(jobs: List[KeyedJob], fn: Callable, workers: int, *,
 
     def record(result) -> None:
         j = next(done)
-        write_key(j.out_path, j.key, dict(result))
+        write_key(j.out_path, keys[j.out_path], dict(result))
         if on_result is not None:
             on_result(j, result)
 

@@ -32,13 +32,18 @@ from ctrl_plugin.structures import TrackSet
 from ctrl_plugin.utils.io import atomic_write
 
 
-def _tracksets(folder: str):
+def _trackset_files(folder: str):
+    """The ``.npz`` file names of a directory of TrackSets (an error when there are none)."""
     if not os.path.isdir(folder):
         raise SystemExit(f'{folder}: no such directory of TrackSets')
     names = sorted(f for f in os.listdir(folder) if f.endswith('.npz'))
     if not names:
         raise SystemExit(f'{folder}: no TrackSet files')
-    return [(n, TrackSet.load(os.path.join(folder, n))) for n in names]
+    return names
+
+
+def _tracksets(folder: str):
+    return [(n, TrackSet.load(os.path.join(folder, n))) for n in _trackset_files(folder)]
 
 
 def _labelled(args):
@@ -136,7 +141,7 @@ def apply_model(args) -> int:
         model = pickle.load(fh)
     if not isinstance(model, TrackRescorer):
         raise SystemExit(f'{args.model}: not a TrackRescorer model')
-    names = [n[:-4] for n, _ in _tracksets(args.tracks)]
+    names = [n[:-4] for n in _trackset_files(args.tracks)]  # each job loads its own
     jobs = [KeyedJob(n, os.path.join(args.out, n + '.npz'), 'rescore',
                      (os.path.join(args.tracks, n + '.npz'), args.model),
                      (os.path.join(args.tracks, n + '.npz'), os.path.join(args.out, n + '.npz'),

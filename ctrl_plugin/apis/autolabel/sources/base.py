@@ -12,8 +12,9 @@ says what they depend on, so that the labeller's keyed resume knows when to redo
 * :attr:`checkpoint` / :attr:`config` — a trainable mmdet3d model (``train_root`` trains a
   missing checkpoint), else None;
 * :meth:`provenance` — what the exports record (``simulated_from_gt``: the boxes are the GT
-  perturbed, not a detector's).
+  perturbed, not a detector's); the report's headline is written from it.
 """
+import os
 import warnings
 from typing import Callable, List, Optional, Tuple
 
@@ -32,6 +33,17 @@ def check_keys(source: 'DetectorSource', known) -> None:
                       f'(it reads {", ".join(known)}) and are ignored; left from a _base_ '
                       "config? give the detector dict _delete_=True", stacklevel=3)
         source.cfg = {k: v for k, v in source.cfg.items() if k in known}
+
+
+def required_path(source: 'DetectorSource', kind: str) -> str:
+    """``source.cfg['path']``, which must name an existing ``kind`` (``'directory'``, else a
+    file so described); ``ValueError`` naming ``detector.path`` otherwise."""
+    path = source.cfg.get('path')
+    if not path:
+        raise ValueError(f"detector.path: required for detector type '{source.name}'")
+    if not (os.path.isdir(path) if kind == 'directory' else os.path.isfile(path)):
+        raise ValueError(f'detector.path: no {kind} {path}')
+    return path
 
 
 class DetectorSource:
@@ -74,7 +86,3 @@ class DetectorSource:
     def provenance(self, file_keys: FileKeys) -> dict:
         """What the exports record about the detections."""
         return dict(self.to_dict(), simulated_from_gt=self.simulated_from_gt)
-
-    def describe(self) -> str:
-        """One phrase for the report's headline."""
-        return self.name

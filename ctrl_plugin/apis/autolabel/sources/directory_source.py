@@ -3,7 +3,7 @@
 import os
 
 from ....structures import Sequence, SequenceDetections, check_detections_match
-from .base import DetectorSource, FileKeys, check_keys
+from .base import DetectorSource, FileKeys, check_keys, required_path
 from .registry import DETECTOR_SOURCES
 
 
@@ -20,11 +20,7 @@ class DirectorySource(DetectorSource):
     def __init__(self, **cfg) -> None:
         super().__init__(**cfg)
         check_keys(self, ('path',))
-        self.path = cfg.get('path')
-        if not self.path:
-            raise ValueError("detector.path: required for detector type 'directory'")
-        if not os.path.isdir(self.path):
-            raise ValueError(f'detector.path: no directory {self.path}')
+        self.path = required_path(self, 'directory')
 
     def file_of(self, sequence: str) -> str:
         """The detection file of one sequence."""

@@ -64,7 +64,3 @@ class Mmdet3dSource(DetectorSource):
         """See :meth:`.base.DetectorSource.provenance`."""
         return dict(super().provenance(file_keys),
                     content_key=file_keys(self.config, self.checkpoint))
-
-    def describe(self) -> str:
-        """See :meth:`.base.DetectorSource.describe`."""
-        return f'mmdet3d ({self.config} @ {self.checkpoint})'

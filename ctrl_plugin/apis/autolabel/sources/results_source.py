@@ -1,9 +1,8 @@
 """``detector=dict(type='results', path=PKL)``: the ``DumpResults`` pickle of any mmdet3d
 detector's test run over the sequences' frames, read once for all sequences."""
-import os
 from typing import List, Tuple
 
-from .base import DetectorSource, FileKeys, check_keys
+from .base import DetectorSource, FileKeys, check_keys, required_path
 from .registry import DETECTOR_SOURCES
 
 
@@ -22,11 +21,7 @@ class ResultsSource(DetectorSource):
     def __init__(self, **cfg) -> None:
         super().__init__(**cfg)
         check_keys(self, ('path',))
-        self.path = cfg.get('path')
-        if not self.path:
-            raise ValueError("detector.path: required for detector type 'results'")
-        if not os.path.isfile(self.path):
-            raise ValueError(f'detector.path: no results file {self.path}')
+        self.path = required_path(self, 'results file')
 
     def key(self, seq_dir: str, file_keys: FileKeys) -> dict:
         """See :meth:`.base.DetectorSource.key`."""

@@ -27,11 +27,11 @@ def run_batch_detector(source, seq_root: str, layout: RunLayout, names: List[str
         start = time.perf_counter()
         rank, world = get_dist_info()
         results, covered = source.dump_results(seq_root, pending,
-                                               layout.folder('work_detector'), launcher)
+                                               layout.path('work_detector'), launcher)
         covered = names if covered is None else covered
         if rank == 0:
             seqs = [read_sequence(os.path.join(seq_root, n)) for n in covered]
-            os.makedirs(layout.folder('detections'), exist_ok=True)
+            os.makedirs(layout.path('detections'), exist_ok=True)
             for seq, dets in zip(seqs, detections_from_results(results, seqs)):
                 if seq.name not in pending:
                     continue

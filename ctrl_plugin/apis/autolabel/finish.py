@@ -63,7 +63,7 @@ def finish_job(job) -> dict:
 def write_exports(seq, trackset: TrackSet, layout: RunLayout, provenance: dict,
                   lookup: Optional[dict]) -> None:
     """The per-sequence exports: the label sequence and the ``Det3DDataSample`` pickle."""
-    export.write_label_sequence(seq, trackset, layout.labels(), provenance, lookup)
+    export.write_label_sequence(seq, trackset, layout.path('labels'), provenance, lookup)
     samples = layout.det3d_samples(seq.name)
     os.makedirs(os.path.dirname(samples), exist_ok=True)
     export.write_det3d_samples(samples, seq, trackset, provenance, lookup)

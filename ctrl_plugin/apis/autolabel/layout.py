@@ -20,88 +20,62 @@ from dataclasses import dataclass
 STAGE_FOLDERS = ('detections', 'tracks', 'proposals', 'trackdata', 'refined', 'final')
 
 
+class _RunFile:
+    """A run-wide file of :class:`RunLayout`: ``layout.<name>`` is ``root/<file name>``."""
+
+    def __init__(self, file_name: str, doc: str) -> None:
+        self.file_name, self.__doc__ = file_name, doc
+
+    def __get__(self, layout, owner=None) -> str:
+        return self if layout is None else os.path.join(layout.root, self.file_name)
+
+
 @dataclass(frozen=True)
 class RunLayout:
     """The paths of one run under ``root`` (nothing is created here)."""
 
     root: str
 
+    infos = _RunFile('infos.pkl', 'mmdet3d infos of every labelled frame (at the operating '
+                     'point).')
+    infos_all = _RunFile('infos_all.pkl', 'The same, every box (when an operating point '
+                         'thresholds the exports).')
+    waymo_pred = _RunFile('waymo_pred.npz', 'The Waymo-style prediction file '
+                          '(``tools/analysis_tools/evaluate.py --dump-npz`` layout).')
+    manifest = _RunFile('manifest.json', 'The run manifest (settings, provenance, keys, stage '
+                        'summaries).')
+    errors = _RunFile('errors.json', 'The failed sequences and their messages.')
+    quality = _RunFile('quality.txt', 'The all-stages quality table (or why there is none).')
+    report_md = _RunFile('report.md', 'The Markdown report.')
+    report_html = _RunFile('report.html', 'The self-contained HTML report.')
+
     def path(self, *parts: str) -> str:
-        """``root/<parts>``."""
+        """``root/<parts>``: a folder or file of the run (``detections``, ``labels``,
+        ``report``, ``work``, …)."""
         return os.path.join(self.root, *parts)
 
     def stage_file(self, folder: str, sequence: str) -> str:
         """``<folder>/<sequence>.npz`` of a per-sequence stage (:data:`STAGE_FOLDERS`)."""
         if folder not in STAGE_FOLDERS + ('train_proposals',):
             raise ValueError(f'RunLayout: no stage folder {folder!r}')
-        return os.path.join(self.root, folder, sequence + '.npz')
-
-    def folder(self, name: str) -> str:
-        """A folder of the run (``detections``, ``labels``, ``report``, …)."""
-        return os.path.join(self.root, name)
-
-    def labels(self) -> str:
-        """The labelled sequences in the project's format."""
-        return self.folder('labels')
+        return self.path(folder, sequence + '.npz')
 
     def label_sequence(self, sequence: str) -> str:
         """The label sequence's index file."""
-        return os.path.join(self.root, 'labels', sequence, 'sequence.pkl')
+        return self.path('labels', sequence, 'sequence.pkl')
 
     def det3d_samples(self, sequence: str) -> str:
         """The per-frame ``Det3DDataSample`` pickle of a sequence."""
-        return os.path.join(self.root, 'det3d_samples', sequence + '.pkl')
+        return self.path('det3d_samples', sequence + '.pkl')
 
     def refiner_manifest(self) -> str:
         """The track-database manifest the refiner's test loop reads."""
-        return os.path.join(self.root, 'trackdata', 'autolabel_manifest.json')
+        return self.path('trackdata', 'autolabel_manifest.json')
 
     def training_manifest(self) -> str:
         """The track-database manifest of the refiner's training data."""
-        return os.path.join(self.root, 'trackdata', 'manifest.json')
+        return self.path('trackdata', 'manifest.json')
 
     def training(self) -> 'RunLayout':
         """The layout of the training stages (``train_root``)."""
-        return RunLayout(os.path.join(self.root, 'training'))
-
-    # run-wide files
-    @property
-    def infos(self) -> str:
-        """Mmdet3d infos of every labelled frame (at the operating point)."""
-        return self.path('infos.pkl')
-
-    @property
-    def infos_all(self) -> str:
-        """The same, every box (when an operating point thresholds the exports)."""
-        return self.path('infos_all.pkl')
-
-    @property
-    def waymo_pred(self) -> str:
-        """The Waymo-style prediction file (``tools/analysis_tools/evaluate.py --dump-npz``
-        layout)."""
-        return self.path('waymo_pred.npz')
-
-    @property
-    def manifest(self) -> str:
-        """The run manifest (settings, provenance, keys, stage summaries)."""
-        return self.path('manifest.json')
-
-    @property
-    def errors(self) -> str:
-        """The failed sequences and their messages."""
-        return self.path('errors.json')
-
-    @property
-    def quality(self) -> str:
-        """The all-stages quality table (or why there is none)."""
-        return self.path('quality.txt')
-
-    @property
-    def report_md(self) -> str:
-        """The Markdown report."""
-        return self.path('report.md')
-
-    @property
-    def report_html(self) -> str:
-        """The self-contained HTML report."""
-        return self.path('report.html')
+        return RunLayout(self.path('training'))

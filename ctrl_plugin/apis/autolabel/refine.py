@@ -43,12 +43,12 @@ def refine(settings, seq_root: str, layout: RunLayout, names: List[str],
                                meta=dict(seq_root=os.path.abspath(seq_root))), fh, indent=1)
         if world > 1:
             barrier()
-        cfg = load_config(ref.config, work_dir=layout.folder('work'),
+        cfg = load_config(ref.config, work_dir=layout.path('work'),
                           cfg_options=ref.cfg_options, launcher=launcher)
         cfg.test_dataloader.dataset.ann_file = manifest
         cfg.test_evaluator = dict(type='TrackRefineMetric', seq_root=seq_root,
                                   sequences=pending, write_only=True, with_mot=False,
-                                  out_dir=layout.folder('refined'))
+                                  out_dir=layout.path('refined'))
         if ref.tta:
             enable_tta(cfg)
         run_test_loop(cfg, ref.checkpoint)

@@ -130,7 +130,7 @@ def _pictures(seq: Sequence, layout: RunLayout, folder: str, frames: int, shapes
         for tag, by in (('proposals', before), ('labels', after)):
             ft = by.get(int(f))
             boxes = world_to_ego_boxes(ft.boxes_world, seq.frames[f].ego2world) if ft else None
-            path = os.path.join(layout.folder('report'), f'{seq.name}_{f:04d}_{tag}.png')
+            path = os.path.join(layout.path('report'), f'{seq.name}_{f:04d}_{tag}.png')
             plot_bev(path, pts, gt.bboxes_3d if gt is not None else None,
                      seq.gt_labels(int(f)) if gt is not None else None,
                      DEFAULT_CLASSES, title=f'{seq.name} frame {f}: {tag}',
@@ -154,7 +154,7 @@ def _shapes_picture(seq: Sequence, layout: RunLayout, before_ts: TrackSet, after
         return None
     rows = track_shape_panels(seq, [[(f'track {t.track_id}: proposals', before[t.track_id]),
                                      ('labels', t)] for t in chosen])
-    path = os.path.join(layout.folder('report'), f'{seq.name}_shapes.png')
+    path = os.path.join(layout.path('report'), f'{seq.name}_shapes.png')
     return plot_track_shapes(path, rows, title=f'{seq.name}: stacked shapes')
 
 

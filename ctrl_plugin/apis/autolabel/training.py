@@ -139,7 +139,7 @@ def train_missing_models(labeler, train_root: str, layout: RunLayout, *,
         result.stages['train detector'] = _train_runner(
             'detector', labeler, dict(config=det.config, checkpoint=det.checkpoint,
                                       cfg_options=det.cfg_options),
-            layout.folder('work_detector_train'), resume,
+            layout.path('work_detector_train'), resume,
             dict(type='SequenceFrameDataset', data_root=train_root, sequences=names),
             train_root, names)
     if not ({'proposals.rescorer', 'refiner.checkpoint'} & set(missing)):
@@ -177,7 +177,7 @@ def train_missing_models(labeler, train_root: str, layout: RunLayout, *,
         barrier()
     if 'refiner.checkpoint' in missing:
         result.stages['train refiner'] = _train_runner(
-            'refiner', labeler, s.refiner.to_dict(), layout.folder('work_refiner_train'),
+            'refiner', labeler, s.refiner.to_dict(), layout.path('work_refiner_train'),
             resume, dict(ann_file=manifest), train_root, good)
     return result
 
@@ -237,7 +237,7 @@ def _fit_proposals(labeler, train_root: str, layout: RunLayout, names: List[str]
             result.stages[summ.name] = summ
             print(summ.line() + f' -> {path}')
     if 'refiner.checkpoint' in missing:
-        os.makedirs(layout.folder('train_proposals'), exist_ok=True)
+        os.makedirs(layout.path('train_proposals'), exist_ok=True)
         for n, ts in zip(names, sets):
             if prop.smoothing_window:
                 ts = smooth_trackset(ts, int(prop.smoothing_window))
@@ -257,7 +257,7 @@ def _train_track_data(labeler, train_root: str, layout: RunLayout, names: List[s
     """Rank 0: the track databases (with GT) of the training proposals and their manifest."""
     from ...utils.processes import run_jobs
     start = time.perf_counter()
-    os.makedirs(layout.folder('trackdata'), exist_ok=True)
+    os.makedirs(layout.path('trackdata'), exist_ok=True)
     jobs = [(os.path.join(train_root, n), layout.stage_file('train_proposals', n),
              layout.stage_file('trackdata', n), labeler.settings.track_data) for n in names]
     print(f'[autolabel] training data: track databases of {len(jobs)} sequence(s)')

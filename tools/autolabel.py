@@ -47,14 +47,9 @@ def parse_args(argv=None) -> argparse.Namespace:
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
-    from mmengine.config import Config
-
     from ctrl_plugin.apis import AutoLabeler
-    from ctrl_plugin.utils.config_keys import warn_unknown_keys
-    cfg = Config.fromfile(args.config)
-    warn_unknown_keys(args.config, args.cfg_options or ())
-    if args.cfg_options:
-        cfg.merge_from_dict(args.cfg_options)
+    from ctrl_plugin.apis.runner import read_config
+    cfg = read_config(args.config, args.cfg_options)
     try:
         labeler = AutoLabeler(cfg, launcher=args.launcher, workers=args.workers,
                               train_root=args.train_root)

@@ -9,23 +9,30 @@ from typing import List, Optional
 from mmengine.config import Config, DictAction
 
 
-def load_config(path: str, *, work_dir: Optional[str] = None,
-                cfg_options: Optional[dict] = None, launcher: str = 'none') -> Config:
-    """``Config.fromfile(path)`` with the launcher set, ``cfg_options`` merged and the work
-    dir resolved (``work_dir``, else the config's, else ``./work_dirs/<config name>``).
-    Top-level keys nothing reads (a misspelt ``randomnes``) are warned about
+def read_config(path: str, cfg_options: Optional[dict] = None) -> Config:
+    """``Config.fromfile(path)`` with ``cfg_options`` merged (an epoch scheduler that ended at
+    the config's ``max_epochs`` follows a changed ``train_cfg.max_epochs``). Top-level keys
+    nothing reads (a misspelt ``randomnes``) are warned about
     (:func:`~ctrl_plugin.utils.config_keys.warn_unknown_keys`)."""
     from ..utils.config_keys import warn_unknown_keys
     cfg = Config.fromfile(path)
     warn_unknown_keys(path, cfg_options or ())
-    cfg.launcher = launcher
-    if cfg_options is not None:
+    if cfg_options:
         before = _max_epochs(cfg)
         cfg.merge_from_dict(cfg_options)
         after = _max_epochs(cfg)
         if (before is not None and after is not None and after != before
                 and not any(k.startswith('param_scheduler') for k in cfg_options)):
             follow_max_epochs(cfg, before, after)
+    return cfg
+
+
+def load_config(path: str, *, work_dir: Optional[str] = None,
+                cfg_options: Optional[dict] = None, launcher: str = 'none') -> Config:
+    """:func:`read_config` with the launcher set and the work dir resolved (``work_dir``, else
+    the config's, else ``./work_dirs/<config name>``), as the runner needs it."""
+    cfg = read_config(path, cfg_options)
+    cfg.launcher = launcher
     if work_dir is not None:
         cfg.work_dir = work_dir
     elif cfg.get('work_dir', None) is None:

@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 from mmdet3d.registry import DATASETS
-from mmengine.config import Config, DictAction
+from mmengine.config import DictAction
 from mmengine.registry import init_default_scope
 from mmengine.utils import ProgressBar
 
@@ -49,11 +49,8 @@ def summarise(dataset) -> dict:
 def main(argv=None) -> int:
     """Entry point."""
     args = parse_args(argv)
-    from ctrl_plugin.utils.config_keys import warn_unknown_keys
-    cfg = Config.fromfile(args.config)
-    warn_unknown_keys(args.config, args.cfg_options or ())
-    if args.cfg_options:
-        cfg.merge_from_dict(args.cfg_options)
+    from ctrl_plugin.apis.runner import read_config
+    cfg = read_config(args.config, args.cfg_options)
     init_default_scope(cfg.get('default_scope', 'mmdet3d'))
     for split in args.splits:
         ds_cfg = cfg[f'{split}_dataloader']['dataset']

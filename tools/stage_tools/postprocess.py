@@ -55,11 +55,8 @@ def load_steps(args) -> list:
         raise SystemExit('give --config (its `postprocess` steps) and/or --steps')
     configured = None
     if args.config:
-        from mmengine.config import Config
-
-        from ctrl_plugin.utils.config_keys import warn_unknown_keys
-        cfg = Config.fromfile(args.config)
-        warn_unknown_keys(args.config)
+        from ctrl_plugin.apis.runner import read_config
+        cfg = read_config(args.config)
         configured = [dict(s) for s in cfg.get('postprocess') or []]
         if not configured:
             raise SystemExit(f'--config {args.config}: no `postprocess` list of steps')

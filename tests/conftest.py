@@ -19,14 +19,34 @@ requires_pandaset = pytest.mark.skipif(
     reason=f'PandaSet sequence not found at {PANDASET_DIR} (set CTRL_SHARED to the shared/ dir)')
 
 
-def load_tool(name: str, folder: str = 'tools'):
-    """The script ``<repo>/<folder>/<name>.py`` (or ``<folder>/<group>/<name>.py``, the tool
-    groups as in mmdet3d) imported as a module (its ``main`` callable)."""
-    import importlib.util
+def tool_path(name: str, folder: str = 'tools') -> Path:
+    """``<repo>/<folder>/<name>.py``, or ``<folder>/<group>/<name>.py`` (the tool groups as in
+    mmdet3d)."""
     path = REPO / folder / f'{name}.py'
     if not path.is_file():
         (path,) = (REPO / folder).glob(f'*/{name}.py')
-    spec = importlib.util.spec_from_file_location(name, path)
+    return path
+
+
+def train_then_test(config: str, work: Path, opts: list) -> tuple:
+    """``tools/train.py`` then ``tools/test.py`` of a detector config (``--cfg-options
+    opts``); asserts the first epoch's checkpoint and a Car L2 APH in [0, 1]; returns
+    ``(checkpoint, metrics)``."""
+    assert load_tool('train').main([config, '--work-dir', str(work), '--cfg-options',
+                                    *opts]) == 0
+    ckpt = work / 'epoch_1.pth'
+    assert ckpt.is_file()
+    metrics = load_tool('test').main([config, str(ckpt), '--work-dir', str(work),
+                                      '--cfg-options', *opts])
+    aph = [v for k, v in metrics.items() if k.endswith('Car/L2_3D_APH')]
+    assert len(aph) == 1 and 0.0 <= aph[0] <= 1.0
+    return ckpt, metrics
+
+
+def load_tool(name: str, folder: str = 'tools'):
+    """The script :func:`tool_path` imported as a module (its ``main`` callable)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(name, tool_path(name, folder))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

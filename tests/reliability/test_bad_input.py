@@ -24,7 +24,7 @@ from ctrl_plugin.utils.config_keys import (
     declared_keys,
     unknown_keys,
 )
-from tests.conftest import load_tool, make_frames
+from tests.conftest import load_tool, make_frames, tool_path
 
 REPO = Path(__file__).resolve().parents[2]
 SMOKE = str(REPO / 'configs' / 'smoke' / 'ctrl_refiner_smoke.py')
@@ -321,10 +321,7 @@ def test_keys_of_an_mmdet3d_model_zoo_base_are_known(tmp_path):
 
 # ---- the tools' error exit ------------------------------------------------------------------
 def run_tool(name, *argv, env=None):
-    path = REPO / 'tools' / f'{name}.py'
-    if not path.is_file():
-        (path,) = (REPO / 'tools').glob(f'*/{name}.py')
-    return subprocess.run([sys.executable, str(path), *argv],
+    return subprocess.run([sys.executable, str(tool_path(name)), *argv],
                           cwd=REPO, capture_output=True, text=True, timeout=300,
                           env=dict(os.environ, **(env or {})))
 

@@ -11,7 +11,7 @@ from mmengine.config import Config
 from mmengine.registry import init_default_scope
 
 from ctrl_plugin.sequences import write_sequence
-from tests.conftest import load_tool, make_frames
+from tests.conftest import load_tool, make_frames, train_then_test
 
 REPO = Path(__file__).resolve().parents[2]
 FSD_SMOKE = str(REPO / 'configs' / 'smoke' / 'fsd_smoke.py')
@@ -24,14 +24,7 @@ def test_fsd_train_test_and_checkpoint_sharing(tmp_path):
                    dict(source='test', point_columns=['x', 'y', 'z', 'intensity', 't']))
     work = tmp_path / 'fsd'
     opts = [f'{k}_dataloader.dataset.data_root={root}' for k in ('train', 'val', 'test')]
-    assert load_tool('train').main([FSD_SMOKE, '--work-dir', str(work), '--cfg-options',
-                                    *opts]) == 0
-    ckpt = work / 'epoch_1.pth'
-    assert ckpt.is_file()
-    metrics = load_tool('test').main([FSD_SMOKE, str(ckpt), '--work-dir', str(work),
-                                      '--cfg-options', *opts])
-    aph = [v for k, v in metrics.items() if k.endswith('Car/L2_3D_APH')]
-    assert len(aph) == 1 and 0.0 <= aph[0] <= 1.0
+    ckpt, _ = train_then_test(FSD_SMOKE, work, opts)
     from ctrl_plugin.structures import TrackSet
     tracks = TrackSet.load(work / 'tracks' / 'tiny.npz')  # BidirectionalTrackingHook
     assert tracks.num_frames == 6

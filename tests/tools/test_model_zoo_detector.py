@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ctrl_plugin.sequences import write_sequence
-from tests.conftest import load_tool, make_frames
+from tests.conftest import make_frames, train_then_test
 
 REPO = Path(__file__).resolve().parents[2]
 POINTPILLARS = str(REPO / 'configs' / 'base_detectors' / 'pointpillars_synthetic.py')
@@ -26,14 +26,7 @@ def test_pointpillars_from_the_model_zoo_trains_tests_and_labels(tmp_path):
              'test_dataloader.num_workers=0', 'test_dataloader.persistent_workers=False',
              'train_dataloader.dataset.frame_interval=1', 'train_cfg.max_epochs=1',
              'val_dataloader.dataset.frame_interval=1', 'test_dataloader.dataset.frame_interval=1']
-    assert load_tool('train').main([POINTPILLARS, '--work-dir', str(work), '--cfg-options',
-                                    *opts]) == 0
-    ckpt = work / 'epoch_1.pth'
-    assert ckpt.is_file()
-    metrics = load_tool('test').main([POINTPILLARS, str(ckpt), '--work-dir', str(work),
-                                      '--cfg-options', *opts])
-    aph = [v for k, v in metrics.items() if k.endswith('Car/L2_3D_APH')]
-    assert len(aph) == 1 and 0.0 <= aph[0] <= 1.0
+    ckpt, _ = train_then_test(POINTPILLARS, work, opts)
 
     from ctrl_plugin.apis import AutoLabeler
     from ctrl_plugin.structures import SequenceDetections

@@ -13,7 +13,6 @@ and the TrackSet's metainfo. ``--check`` exits 1 when any digest differs from th
 import argparse
 import hashlib
 import json
-import os
 import sys
 
 import numpy as np
@@ -33,14 +32,13 @@ def variants() -> dict:
 
 def digests(suites, num_sequences: int) -> dict:
     """``{'<gt root>:<variant>': sha256}``, printed as they come."""
-    from ctrl_plugin.sequences import read_sequences
-    from ctrl_plugin.structures import SequenceDetections
+    from bench_tracker import load_suite  # this folder's tracker benchmark
+
     from ctrl_plugin.tracking import BidirectionalImmortalTracker, track_sequence
     out = {}
     for suite in suites:
         gt_root, det_root = suite.split(',')
-        seqs = read_sequences(gt_root)[:num_sequences]
-        dets = [SequenceDetections.load(os.path.join(det_root, f'{s.name}.npz')) for s in seqs]
+        seqs, dets = (x[:num_sequences] for x in load_suite(gt_root, det_root, nopose=False))
         for name, kw in variants().items():
             h = hashlib.sha256()
             for s, d in zip(seqs, dets):

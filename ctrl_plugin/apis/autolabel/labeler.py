@@ -26,7 +26,7 @@ from mmengine.config import Config
 
 from ...sequences import list_sequences, read_sequence
 from .layout import RunLayout
-from .records import FileKeys, StageSummary, file_key, gather_outcomes, stage_key, tally, up_to_date
+from .records import FileKeys, StageSummary, gather_outcomes, stage_key, tally, up_to_date
 from .settings import AutoLabelSettings
 from .stages import sequence_job, stage_list
 from .training import missing_models, stale_models, train_missing_models
@@ -94,7 +94,7 @@ class AutoLabeler:
         s = settings or self.settings
         fk = self.file_keys
         keys = {'detect': stage_key(s.detector.key(seq_dir, fk),
-                                    file_key(os.path.join(seq_dir, INFO_FILE)))}
+                                    fk(os.path.join(seq_dir, INFO_FILE)))}
         keys['track'] = stage_key(s.tracker, keys['detect'])
         keys['proposals'] = stage_key([s.proposals.to_dict(), fk(s.proposals.rescorer)],
                                       keys['track'])

@@ -1,6 +1,7 @@
 """FSD's smoke config end to end through the mmdet3d-style CLIs (train → checkpoint → test on a
 tiny sequence with past and future frames), an FSD checkpoint starting a refiner's backbone,
 and FSD as the base detector of the auto-labelling chain."""
+import json
 from pathlib import Path
 
 import numpy as np
@@ -54,24 +55,31 @@ def test_fsd_train_test_and_checkpoint_sharing(tmp_path):
 
 
 def check_benchmark(root, ckpt, tmp_path):
-    """bench_fsd quality (FSD on every 2nd frame, scored beside a baseline directory — here
+    """bench_detector quality (FSD on every 2nd frame, scored beside a baseline directory — here
     its own output) and speed print their tables."""
     import contextlib
     import io
-    bench = load_tool('bench_fsd', 'benchmarks')
+    bench = load_tool('bench_detector', 'benchmarks')
     out = tmp_path / 'bench'
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         assert bench.main(['quality', FSD_SMOKE, str(ckpt), '--seq-root', str(root),
-                           '--frame-interval', '2', '--out', str(out),
-                           '--baseline', f'again={out / "FSD"}']) == 0
+                           '--frame-interval', '2', '--out', str(out), '--name', 'FSD',
+                           '--baseline', f'again={out / "FSD"}',
+                           '--json', str(tmp_path / 'rows.json')]) == 0
+        missed = bench.main(['quality', FSD_SMOKE, str(ckpt), '--seq-root', str(root),
+                             '--frame-interval', '2', '--targets'])
         rc = bench.main(['speed', FSD_SMOKE, str(ckpt), '--seq-root', str(root),
                          '--frames', '2', '--threads', '1'])
     text = buf.getvalue()
-    assert 'on 1 frame in 2 of' in text and '(3 frames' in text and 'L2 APH %' in text
-    rows = [line for line in text.splitlines()
-            if line.startswith(('FSD (', 'again (')) and ' of ' not in line]
-    assert len(rows) == 2 and rows[0].split()[-3:] == rows[1].split()[-3:]  # same boxes
+    assert 'on 1 frame in 2 of' in text and '(3 frames' in text and '| L2 % |' in text
+    rows = json.loads((tmp_path / 'rows.json').read_text())['rows']
+    assert [r['name'].split()[0] for r in rows] == ['FSD', 'again']
+    for key in ('Car/AP', 'Car/APH', 'Pedestrian/APH', 'Cyclist/APH'):
+        assert rows[0][key] == rows[1][key]  # the same boxes score the same
+    assert rows[0]['seconds_per_frame'] > 0 and rows[1]['seconds_per_frame'] is None
+    # a 1-step smoke model misses the targets: exit 1, with what it missed
+    assert missed == 1 and 'targets for fsd_smoke: MISSED: Car L2 APH' in text
     assert rc in (0, 1) and 'parameters' in text and 'peak resident memory' in text
 
 

@@ -1,23 +1,26 @@
-"""FSD, the offline base detector: quality against the simulated detector, and speed / size /
-memory on CPU.
+"""Learned base detectors (FSD, any mmdet3d detector config): quality against the simulated
+detector, and speed / size / memory on CPU.
 
-Quality (runs FSD through mmengine's test loop with ``DumpResults`` on every
+Quality (runs each model through mmengine's test loop with ``DumpResults`` on every
 ``--frame-interval``-th frame of ``--seq-root`` and scores it, and every ``--baseline``
 detections directory, on exactly those frames)::
 
-    python benchmarks/bench_fsd.py quality configs/fsd/fsd_synthetic_9f.py \
-        work_dirs/fsd/synthetic_9f/epoch_2.pth --seq-root data/synthetic/bench/val \
-        --frame-interval 4 \
-        --baseline "simulated v2=work_dirs/main/waymo_offline_v2_smoothed_rescored/dets/val" \
-        --run "1 frame=configs/fsd/fsd_synthetic_9f.py:work_dirs/fsd/synthetic_1f/epoch_2.pth" \
-        --run-option "1 frame:test_dataloader.dataset.neighbour_offsets=[]"
+    python benchmarks/bench_detector.py quality configs/base_detectors/pointpillars_synthetic.py \
+        work_dirs/pointpillars/epoch_2.pth --seq-root data/synthetic/bench/val \
+        --frame-interval 4 --name PointPillars \
+        --baseline "simulated=work_dirs/main/simulated/val/detections" \
+        --run "FSD 1 frame=configs/fsd/fsd_synthetic_9f.py:work_dirs/fsd/synthetic_1f/epoch_2.pth" \
+        --run-option "FSD 1 frame:test_dataloader.dataset.neighbour_offsets=[]" \
+        --json work_dirs/pointpillars/val.json --targets
 
 Prints one table per model (L1/L2 AP/APH, strict AP, T-FN / H-FP / H-TP per class) and a
-summary of L2 APH. No quality target: the table is the finding.
+summary of L2 AP / APH and Car APH/AP. ``--targets``: exits 1 unless the first model meets
+the base-detector targets (``TARGETS``: L2 APH per class and Car APH/AP, the heading check).
+``--json`` writes every row's summary (for tables and learning curves).
 
 Speed::
 
-    python benchmarks/bench_fsd.py speed configs/fsd/fsd_synthetic_9f.py CKPT \
+    python benchmarks/bench_detector.py speed configs/fsd/fsd_synthetic_9f.py CKPT \
         --seq-root data/synthetic/bench/val [--frames 10] [--threads 2] [--train-iters 3]
 
 Per frame on the config's test pipeline (load key + neighbour frames, forward, results):
@@ -35,6 +38,10 @@ import time
 
 SPEED_TARGET_S = 2.0
 CLASSES = ('Car', 'Pedestrian', 'Cyclist')
+# the first learned base detector good enough to start the chain: L2 APH (fraction) per class,
+# and Car L2 APH / AP (headings learned: a flipped heading halves APH)
+TARGETS = dict(Car=0.50, Pedestrian=0.35, Cyclist=0.25)
+CAR_APH_OVER_AP = 0.9
 
 
 def _peak_gib() -> float:
@@ -58,7 +65,7 @@ def _cfg(config: str, seq_root: str, frame_interval: int, options: dict = None):
 
 def predict_frames(config: str, checkpoint: str, seq_root: str, frame_interval: int, sequences,
                    options: dict = None):
-    """FSD's detections (``SequenceDetections`` per sequence) on every ``frame_interval``-th
+    """The model's detections (``SequenceDetections`` per sequence) on every ``frame_interval``-th
     frame, through mmengine's test loop and ``DumpResults``."""
     import mmengine
 
@@ -105,7 +112,8 @@ def quality(args) -> int:
     scored = scored_frames(sequences, args.frame_interval)
     gt = gt_eval_set(scored)
     rows = []
-    runs = [('FSD', args.config, args.checkpoint)] + [
+    first = args.name or os.path.splitext(os.path.basename(args.config))[0]
+    runs = [(first, args.config, args.checkpoint)] + [
         (name, *spec.rsplit(':', 1)) for name, spec in (r.split('=', 1) for r in args.run)]
     options = run_options(args.run_option)
     for name, config, ckpt in runs:
@@ -132,13 +140,53 @@ def quality(args) -> int:
         print(report.table(f'{title} on 1 frame in {args.frame_interval} of '
                            f'{args.seq_root} ({n} frames{extra})'))
         print()
-    head = f'{"L2 APH %":<44}' + ''.join(f'{c:>12}' for c in CLASSES)
-    print(head + '\n' + '-' * len(head))
-    for title, report, _ in rows:
-        flat = report.flat()
-        print(f'{title[:44]:<44}' + ''.join(f'{100 * flat[f"{c}/L2_3D_APH"]:>12.2f}'
-                                           for c in CLASSES))
+    summaries = [summary(title, report.flat(), seconds, n) for title, report, seconds in rows]
+    print(summary_table(summaries))
+    if args.json:
+        import json
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        with open(args.json, 'w') as f:
+            json.dump(dict(seq_root=args.seq_root, frame_interval=args.frame_interval,
+                           rows=summaries), f, indent=1)
+    if args.targets:
+        missed = missed_targets(summaries[0])
+        print(f'targets for {summaries[0]["name"]}: ' +
+              ('met' if not missed else 'MISSED: ' + '; '.join(missed)))
+        return 1 if missed else 0
     return 0
+
+
+def summary(name: str, flat: dict, seconds, frames: int) -> dict:
+    """One row's L2 AP / APH per class (%), Car APH/AP and seconds per frame."""
+    row = dict(name=name, frames=frames,
+               seconds_per_frame=None if seconds is None else seconds / max(frames, 1))
+    for c in CLASSES:
+        row[f'{c}/AP'] = 100 * flat[f'{c}/L2_3D_AP']
+        row[f'{c}/APH'] = 100 * flat[f'{c}/L2_3D_APH']
+    row['Car/APH_over_AP'] = row['Car/APH'] / row['Car/AP'] if row['Car/AP'] > 0 else 0.0
+    return row
+
+
+def summary_table(rows) -> str:
+    """The summary rows as a markdown table."""
+    cols = [f'{c} {m}' for c in CLASSES for m in ('AP', 'APH')]
+    out = ['| L2 % | ' + ' | '.join(cols) + ' | Car APH/AP | s / frame |',
+           '|---|' + '---|' * (len(cols) + 2)]
+    for r in rows:
+        vals = [f'{r[f"{c}/{m}"]:.2f}' for c in CLASSES for m in ('AP', 'APH')]
+        spf = '' if r['seconds_per_frame'] is None else f'{r["seconds_per_frame"]:.2f}'
+        out.append(f'| {r["name"]} | ' + ' | '.join(vals) +
+                   f' | {r["Car/APH_over_AP"]:.2f} | {spf} |')
+    return '\n'.join(out)
+
+
+def missed_targets(row: dict) -> list:
+    """The base-detector targets ``row`` misses (empty: all met)."""
+    missed = [f'{c} L2 APH {row[f"{c}/APH"]:.2f} < {100 * t:.0f}'
+              for c, t in TARGETS.items() if row[f'{c}/APH'] < 100 * t]
+    if row['Car/APH_over_AP'] < CAR_APH_OVER_AP:
+        missed.append(f'Car APH/AP {row["Car/APH_over_AP"]:.2f} < {CAR_APH_OVER_AP}')
+    return missed
 
 
 def speed(args) -> int:
@@ -167,7 +215,7 @@ def speed(args) -> int:
     params = sum(p.numel() for p in model.parameters())
     size = os.path.getsize(args.checkpoint) / 2 ** 20
     per_frame = sorted(times)[len(times) // 2]
-    print(f'FSD speed on CPU, {args.threads} threads ({args.config})')
+    print(f'Detector speed on CPU, {args.threads} threads ({args.config})')
     verdict = 'met' if per_frame <= SPEED_TARGET_S else 'MISSED'
     print(f'  inference per frame (median of {len(times)}, load + forward): {per_frame:.2f} s'
           f' (target <= {SPEED_TARGET_S:.1f} s: {verdict})')
@@ -179,7 +227,8 @@ def speed(args) -> int:
         tcfg.dataset.data_root = args.train_root or args.seq_root
         train = DATASETS.build(tcfg.dataset)
         model.train()
-        model.fsd_iteration = 10 ** 6
+        if hasattr(model, 'fsd_iteration'):
+            model.fsd_iteration = 10 ** 6  # FSD: after its top-k warm-up
         opt = torch.optim.AdamW(model.parameters(), 1e-4)
         ts = []
         for k in range(args.train_iters):
@@ -209,7 +258,11 @@ def main(argv=None) -> int:
     q.add_argument('--baseline', action='append', default=[], help='NAME=DETECTIONS_DIR')
     q.add_argument('--run', action='append', default=[], help='NAME=CONFIG:CHECKPOINT')
     q.add_argument('--run-option', action='append', default=[],
-                   help='NAME:KEY=VALUE config override of the run NAME (FSD: the first)')
+                   help='NAME:KEY=VALUE config override of the run NAME (--name: the first)')
+    q.add_argument('--name', help='the first model\'s row name (default: the config\'s name)')
+    q.add_argument('--json', help='write the summary rows here')
+    q.add_argument('--targets', action='store_true',
+                   help='exit 1 unless the first model meets TARGETS and CAR_APH_OVER_AP')
     q.add_argument('--out', help='write each model\'s detections here (one folder each)')
     s = sub.add_parser('speed')
     s.add_argument('config')

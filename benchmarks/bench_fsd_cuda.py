@@ -52,7 +52,7 @@ class Timing(NamedTuple):
 def synthetic_frame(seed: int, channels: int) -> FrameInput:
     """Frame 0 of the bench world's sequence ``seed`` with ``channels`` point columns."""
     from ctrl_plugin.simulation.generator import generate_frames, preset_config
-    frame = next(generate_frames(seed, preset_config('bench', num_frames=1)))
+    frame = next(generate_frames(seed, preset_config('bench')))  # only frame 0 is made
     pts = frame.points
     if channels < 3:
         raise ValueError(f'the config takes {channels} point channels; need at least x, y, z')

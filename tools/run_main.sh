@@ -8,16 +8,18 @@
 #   3. bench val through tools/autolabel.py with --train-root bench/train: the models the
 #      config names but that do not exist yet are trained first on the train split (the
 #      rescorer; the refiner on the train tracks' cross-fitted rescored + smoothed proposals;
-#      with DETECTOR=fsd also FSD itself), then val is labelled (detector → tracker →
-#      proposals → refiner + Track TTA → empty-box removal → TCO → exports → report) and
-#      every stage is scored against its GT (the all-stages table, with the points-free
-#      baselines);
+#      with DETECTOR=fsd or learned also the detector itself), then val is labelled
+#      (detector → tracker → proposals → refiner + Track TTA → empty-box removal → TCO →
+#      exports → report) and every stage is scored against its GT (the all-stages table,
+#      with the points-free baselines);
 #   4. bench test the same way (the models exist now: nothing is trained);
 #   5. PandaSet 002 with the models trained on the synthetic bench (the domain gap).
 # Val is for choosing; test is reported. Every step resumes (--resume): a second run redoes
 # only what changed. DETECTOR=simulated (default: the simulated detector v3,
 # configs/autolabel/autolabel_synthetic.py) or fsd (FSD trained on the bench first,
-# configs/autolabel/autolabel_synthetic_fsd.py; hours on 2 cores, see docs/usage.md "FSD").
+# configs/autolabel/autolabel_synthetic_fsd.py; hours on 2 cores, see docs/usage.md "FSD") or
+# learned (PointPillars of mmdet3d's model zoo, right-sized, trained on the bench first,
+# configs/autolabel/autolabel_synthetic_learned.py).
 # The stage-by-stage benchmark with its ablations and targets: benchmarks/run_all_stages.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,7 +33,8 @@ DETECTOR=${DETECTOR:-simulated}
 case "$DETECTOR" in
   simulated) CONFIG=${CONFIG:-configs/autolabel/autolabel_synthetic.py};;
   fsd) CONFIG=${CONFIG:-configs/autolabel/autolabel_synthetic_fsd.py};;
-  *) echo "DETECTOR must be simulated or fsd"; exit 2;;
+  learned) CONFIG=${CONFIG:-configs/autolabel/autolabel_synthetic_learned.py};;
+  *) echo "DETECTOR must be simulated, learned or fsd"; exit 2;;
 esac
 WORK=${WORK:-work_dirs/main/$DETECTOR}
 PY=.venv/bin/python

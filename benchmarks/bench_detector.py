@@ -181,10 +181,11 @@ def summary_table(rows) -> str:
 
 
 def missed_targets(row: dict) -> list:
-    """The base-detector targets ``row`` misses (empty: all met)."""
+    """The base-detector targets ``row`` misses (empty: all met); a class without a value (no
+    GT in the frames scored: NaN) counts as missed, since nothing shows it met."""
     missed = [f'{c} L2 APH {row[f"{c}/APH"]:.2f} < {100 * t:.0f}'
-              for c, t in TARGETS.items() if row[f'{c}/APH'] < 100 * t]
-    if row['Car/APH_over_AP'] < CAR_APH_OVER_AP:
+              for c, t in TARGETS.items() if not row[f'{c}/APH'] >= 100 * t]
+    if not row['Car/APH_over_AP'] >= CAR_APH_OVER_AP:
         missed.append(f'Car APH/AP {row["Car/APH_over_AP"]:.2f} < {CAR_APH_OVER_AP}')
     return missed
 

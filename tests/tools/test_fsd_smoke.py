@@ -76,10 +76,13 @@ def check_benchmark(root, ckpt, tmp_path):
     rows = json.loads((tmp_path / 'rows.json').read_text())['rows']
     assert [r['name'].split()[0] for r in rows] == ['FSD', 'again']
     for key in ('Car/AP', 'Car/APH', 'Pedestrian/APH', 'Cyclist/APH'):
-        assert rows[0][key] == rows[1][key]  # the same boxes score the same
+        np.testing.assert_equal(rows[0][key], rows[1][key])  # the same boxes score the same
+    assert not np.isnan(rows[0]['Car/AP'])  # (a class without GT in the tiny sequence: NaN)
     assert rows[0]['seconds_per_frame'] > 0 and rows[1]['seconds_per_frame'] is None
-    # a 1-step smoke model misses the targets: exit 1, with what it missed
-    assert missed == 1 and 'targets for fsd_smoke: MISSED: Car L2 APH' in text
+    # a 1-step smoke model misses the targets (and the tiny sequence has no GT of some class,
+    # which counts as missed): exit 1, with what it missed
+    assert missed == 1 and 'targets for fsd_smoke (' in text
+    assert 'MISSED: Car L2 APH 0.00 < 50' in text and 'Pedestrian L2 APH nan < 35' in text
     assert rc in (0, 1) and 'parameters' in text and 'peak resident memory' in text
 
 

@@ -144,8 +144,9 @@ def quality(args) -> int:
     print(summary_table(summaries))
     if args.json:
         import json
-        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-        with open(args.json, 'w') as f:
+
+        from ctrl_plugin.utils.io import atomic_write
+        with atomic_write(args.json, 'w') as f:
             json.dump(dict(seq_root=args.seq_root, frame_interval=args.frame_interval,
                            rows=summaries), f, indent=1)
     if args.targets:

@@ -11,12 +11,12 @@ numbers are a GPU user's; the CPU numbers are ``benchmarks/bench_detector.py spe
 
 The frame is frame 0 of the synthetic sequence ``--seed`` (the ``bench`` world, generated in
 memory: a 64-beam 75 m LiDAR, ~100-150 k points), its points given the config's point
-channels: ``x, y, z`` (ego frame, metres), ``tanh(intensity)``, then zeros for the channels
-our LiDAR has no value for (Waymo's elongation; the offline configs' time offset 0 = key
-frame). GT boxes: LiDAR ``(x, y, z_bottom, l, w, h, yaw)``. Timings are medians of
-``--steps`` after ``--warmup`` untimed ones, with the device synchronised; peak memory is
-``torch.cuda.max_memory_allocated`` (CPU: peak resident set size of the process). No target:
-the table is the finding.
+channels: ``x, y, z`` (ego frame, metres), intensity (raw: FSD squashes its ``tanh_dims``
+itself), then zeros for the channels our LiDAR has no value for (Waymo's elongation; the
+offline configs' time offset 0 = key frame). GT boxes: LiDAR ``(x, y, z_bottom, l, w, h,
+yaw)``. Timings are medians of ``--steps`` after ``--warmup`` untimed ones, with the device
+synchronised; peak memory is ``torch.cuda.max_memory_allocated`` (CPU: peak resident set
+size of the process). No target: the table is the finding.
 """
 import argparse
 import os
@@ -51,16 +51,15 @@ class Timing(NamedTuple):
 
 def synthetic_frame(seed: int, channels: int) -> FrameInput:
     """Frame 0 of the bench world's sequence ``seed`` with ``channels`` point columns."""
-    from ctrl_plugin.simulation.generator import generate_frames, preset_config
-    frame = next(generate_frames(seed, preset_config('bench')))  # only frame 0 is made
-    pts = frame.points
     if channels < 3:
         raise ValueError(f'the config takes {channels} point channels; need at least x, y, z')
-    cols = [pts[:, :3], np.tanh(pts[:, 3:4])][:1 if channels == 3 else 2]
-    out = np.concatenate(cols + [np.zeros((len(pts), max(0, channels - 4)), np.float32)], 1)
+    from ctrl_plugin.simulation.generator import generate_frames, preset_config
+    frame = next(generate_frames(seed, preset_config('bench')))  # only frame 0 is made
+    keep = min(channels, 4)  # x, y, z, intensity (the generator's 5th column is the ring)
+    out = np.zeros((len(frame.points), channels), np.float32)
+    out[:, :keep] = frame.points[:, :keep]
     gt = frame.gt
-    return FrameInput(out.astype(np.float32), gt.bboxes_3d.astype(np.float32),
-                      gt.labels.astype(np.int64))
+    return FrameInput(out, gt.bboxes_3d.astype(np.float32), gt.labels.astype(np.int64))
 
 
 def _sync(device: str) -> None:
@@ -88,13 +87,11 @@ def measure(config: str, device: str, frame: FrameInput, steps: int, warmup: int
     model = MODELS.build(Config.fromfile(config).model).to(device)
     points = torch.from_numpy(frame.points).to(device)
 
-    def sample() -> Det3DDataSample:
-        ds = Det3DDataSample(metainfo=dict(box_type_3d=LiDARInstance3DBoxes))
-        gt = InstanceData()
-        gt.bboxes_3d = LiDARInstance3DBoxes(torch.from_numpy(frame.boxes).to(device))
-        gt.labels_3d = torch.from_numpy(frame.labels).to(device)
-        ds.gt_instances_3d = gt
-        return ds
+    sample = Det3DDataSample(metainfo=dict(box_type_3d=LiDARInstance3DBoxes))
+    gt = InstanceData()
+    gt.bboxes_3d = LiDARInstance3DBoxes(torch.from_numpy(frame.boxes).to(device))
+    gt.labels_3d = torch.from_numpy(frame.labels).to(device)
+    sample.gt_instances_3d = gt  # built once: the timed steps hold only the model's work
 
     opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
     model.train()
@@ -106,7 +103,7 @@ def measure(config: str, device: str, frame: FrameInput, steps: int, warmup: int
     for k in range(warmup + steps):
         _sync(device)
         start = time.perf_counter()
-        losses = model.loss(dict(points=[points]), [sample()])
+        losses = model.loss(dict(points=[points]), [sample])
         loss = sum(v for v in losses.values())
         opt.zero_grad()
         loss.backward()
@@ -122,7 +119,7 @@ def measure(config: str, device: str, frame: FrameInput, steps: int, warmup: int
         for k in range(warmup + steps):
             _sync(device)
             start = time.perf_counter()
-            model.predict(dict(points=[points]), [sample()])
+            model.predict(dict(points=[points]), [sample])
             _sync(device)
             if k >= warmup:
                 infer.append(time.perf_counter() - start)

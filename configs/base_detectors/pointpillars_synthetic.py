@@ -29,9 +29,9 @@ val_root = 'data/synthetic/bench/val/'
 max_epochs = 1
 
 # The network right-sized for 2 CPU cores (the zoo's: strides 1, 2, 2; 64 / 128 / 256
-# channels; a 384-channel head; 4.8 M parameters): the first
-# block at stride 2 and half the channels (1.7 M parameters, a third of the step time), the neck
-# upsampling back to the pillar grid so the head and its anchors are the zoo's.
+# channels; a 384-channel head; 4.8 M parameters): the first block at stride 2 and half the
+# channels (1.7 M parameters, a third of the step time), the neck upsampling back to the
+# pillar grid so the head and its anchors are the zoo's.
 model = dict(
     data_preprocessor=dict(voxel_layer=dict(point_cloud_range=point_cloud_range,
                                             voxel_size=voxel_size, max_voxels=(16000, 16000))),

@@ -12,10 +12,10 @@ detector = dict(_delete_=True, type='mmdet3d',
                 config='configs/base_detectors/pointpillars_synthetic.py',
                 checkpoint=f'{models}/pointpillars.pth')
 # PointPillars keeps up to 500 boxes per frame above a 0.1 score; detections below the
-# tracker's threshold are left out of tracking. 0.3 is the value chosen for FSD, not yet
-# re-chosen for PointPillars (benchmarks/bench_tracker_threshold.py on its detections of bench
-# train sequences is how).
-tracker = dict(score_threshold=0.3)
+# tracker's threshold are left out of tracking. 0.4 is chosen for PointPillars on two bench
+# train sequences with benchmarks/bench_tracker_threshold.py (its targets: at most 15 % of the
+# tracks of threshold 0, no class's L2 APH down by more than 0.5); at 0.3 there are 16 %.
+tracker = dict(score_threshold=0.4)
 proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
                checkpoint=f'{models}/refiner.pth', tta=True)

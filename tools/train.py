@@ -74,6 +74,29 @@ def check_start(runner: Runner, cfg: Config, allow_partial: bool) -> None:
         hint = '' if cfg.get('resume') else ' (--allow-partial-load to start from it anyway)'
         raise ValueError(f'{what} {path} does not fit the model of {cfg.filename}: '
                          f'{diff.describe()}{hint}')
+    if cfg.get('resume'):
+        check_epoch_boundary(runner, state.get('meta', {}), f'{what} {path}')
+
+
+def check_epoch_boundary(runner: Runner, meta: dict, what: str) -> None:
+    """Refuse to resume an epoch-based training from a checkpoint saved inside an epoch
+    (``default_hooks.checkpoint.by_epoch=False``): mmengine's ``EpochBasedTrainLoop``
+    restarts the interrupted epoch at its first batch, so the steps already done in it would
+    run twice and the schedule would overrun its end without a word. ``meta`` is the
+    checkpoint's (``epoch``: epochs finished, ``iter``: steps finished)."""
+    from mmengine.runner import EpochBasedTrainLoop
+    loop = runner.train_loop  # built here; runner.train() reuses it
+    if not isinstance(loop, EpochBasedTrainLoop) or 'iter' not in meta:
+        return
+    per_epoch = len(loop.dataloader)
+    done, epochs = int(meta['iter']), int(meta.get('epoch', 0))
+    if done != epochs * per_epoch:
+        twice = done - epochs * per_epoch
+        way = (f'Resume from the checkpoint of the end of epoch {epochs} (epoch_{epochs}.pth) '
+               'or start again' if epochs else 'Start again')
+        raise ValueError(f'{what} was saved at step {done}, during epoch {epochs + 1} '
+                         f'({per_epoch} steps per epoch): resuming would re-run that epoch '
+                         f'from its first batch ({twice} steps twice). {way}')
 
 
 def main(argv=None) -> int:

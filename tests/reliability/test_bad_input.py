@@ -229,6 +229,26 @@ def test_latest_checkpoint_cut_by_a_kill_is_named_on_resume(tiny_preset, smoke_c
                                  *tiny_options(tiny_preset)])
 
 
+def test_resume_from_inside_an_epoch_is_refused(tiny_preset, tmp_path):
+    """A checkpoint saved by step (``by_epoch=False``) of an epoch-based training: mmengine
+    would re-run its epoch from the first batch, so ``--resume`` refuses it, naming the file,
+    the step and the epoch, before any training step (no checkpoint is written)."""
+    work = tmp_path / 'w'
+    opts = [*tiny_options(tiny_preset), 'train_cfg.val_interval=10',
+            'default_hooks.checkpoint.by_epoch=False', 'default_hooks.checkpoint.interval=1',
+            'default_hooks.checkpoint.max_keep_ckpts=-1']
+    train = load_tool('train')
+    assert train.main([SMOKE, '--work-dir', str(work), '--cfg-options', *opts]) == 0
+    first = work / 'iter_1.pth'
+    assert first.is_file()
+    before = sorted(p.name for p in work.glob('*.pth'))
+    with pytest.raises(ValueError, match=f'--resume {first} was saved at step 1, during epoch '
+                       r'1 \(\d+ steps per epoch\): resuming would re-run .* Start again'):
+        train.main([SMOKE, '--work-dir', str(work), '--resume', str(first), '--cfg-options',
+                    *opts, 'train_cfg.max_epochs=2'])
+    assert sorted(p.name for p in work.glob('*.pth')) == before
+
+
 def test_checkpoint_of_another_config_is_refused(tiny_preset, smoke_checkpoint, tmp_path):
     other = str(REPO / 'configs' / 'synthetic' / 'ctrl_refiner_synthetic.py')
     train = load_tool('train')

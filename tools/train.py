@@ -90,8 +90,8 @@ def check_epoch_boundary(runner: Runner, meta: dict, what: str) -> None:
         return
     per_epoch = len(loop.dataloader)
     done, epochs = int(meta['iter']), int(meta.get('epoch', 0))
-    if done != epochs * per_epoch:
-        twice = done - epochs * per_epoch
+    twice = done - epochs * per_epoch  # steps of the unfinished epoch, run again on resume
+    if twice:
         way = (f'Resume from the checkpoint of the end of epoch {epochs} (epoch_{epochs}.pth) '
                'or start again' if epochs else 'Start again')
         raise ValueError(f'{what} was saved at step {done}, during epoch {epochs + 1} '

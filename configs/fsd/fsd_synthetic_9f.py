@@ -77,3 +77,9 @@ param_scheduler = [dict(type='SafeOneCycleLR', eta_max=lr, pct_start=0.1, div_fa
                         convert_to_iter_based=True)]
 train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)
 optim_wrapper = dict(optimizer=dict(lr=lr))
+
+# A fixed seed, so that a training repeats its data order and initial weights (without one
+# mmengine draws a new seed per run). At this schedule the seed matters more than any other
+# setting (docs/results.md, "Base detector: FSD"); 1 is the seed val chose among those tried.
+# Another: --cfg-options randomness.seed=N.
+randomness = dict(seed=1)

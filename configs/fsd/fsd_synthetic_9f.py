@@ -79,7 +79,8 @@ train_cfg = dict(max_epochs=max_epochs, val_interval=max_epochs)
 optim_wrapper = dict(optimizer=dict(lr=lr))
 
 # A fixed seed, so that a training repeats its data order and initial weights (without one
-# mmengine draws a new seed per run). At this schedule the seed matters more than any other
-# setting (docs/results.md, "Base detector: FSD"); 1 is the seed val chose among those tried.
-# Another: --cfg-options randomness.seed=N.
+# mmengine draws a new seed per run); on one CPU thread the whole training repeats bitwise,
+# on two, runs drift apart from the first steps (measured). At this schedule the seed
+# matters more than any other setting (docs/results.md, "Base detector: FSD"); 1 is the seed
+# val chose among those tried. Another: --cfg-options randomness.seed=N.
 randomness = dict(seed=1)

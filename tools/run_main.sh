@@ -17,7 +17,7 @@
 # Val is for choosing; test is reported. Every step resumes (--resume): a second run redoes
 # only what changed. DETECTOR=simulated (default: the simulated detector v3,
 # configs/autolabel/autolabel_synthetic.py) or fsd (FSD trained on the bench first,
-# configs/autolabel/autolabel_synthetic_fsd.py; about 1.5 h on 2 cores, see docs/usage.md "FSD") or
+# configs/autolabel/autolabel_synthetic_fsd.py; about 1.3 h on 2 cores, see docs/usage.md "FSD") or
 # learned (PointPillars of mmdet3d's model zoo, right-sized, trained on the bench first,
 # configs/autolabel/autolabel_synthetic_learned.py).
 # The stage-by-stage benchmark with its ablations and targets: benchmarks/run_all_stages.sh.

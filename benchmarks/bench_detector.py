@@ -9,7 +9,7 @@ detections directory, on exactly those frames)::
         work_dirs/pointpillars/epoch_2.pth --seq-root data/synthetic/bench/val \
         --frame-interval 4 --name PointPillars \
         --baseline "simulated=work_dirs/main/simulated/val/detections" \
-        --run "FSD 1 frame=configs/fsd/fsd_synthetic_9f.py:work_dirs/fsd/synthetic_1f/epoch_2.pth" \
+        --run "FSD 1 frame=configs/fsd/fsd_synthetic_9f.py:work_dirs/fsd/synthetic_1f/epoch_3.pth" \
         --run-option "FSD 1 frame:test_dataloader.dataset.neighbour_offsets=[]" \
         --json work_dirs/pointpillars/val.json --targets
 

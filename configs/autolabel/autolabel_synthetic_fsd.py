@@ -1,10 +1,11 @@
 # Auto-labelling from FSD (the paper's base detector) instead of the simulated detector:
 # `DETECTOR=fsd bash tools/run_main.sh`. The FSD is configs/fsd/fsd_synthetic_9f.py with the
-# key frame only (neighbour_offsets=[]), the variant val chose at the 800-step CPU schedule
-# (docs/results.md, "Base detector"); drop `cfg_options` for the offline 9-frame input. With `--train-root data/synthetic/bench/train` every model below that does
-# not exist is trained first, in order: FSD, then (after FSD has detected every train frame)
-# the rescorer and the refiner on FSD's tracks of the train split. Proposals, refiner and
-# post-processing as configs/autolabel/autolabel_synthetic.py:
+# key frame only (neighbour_offsets=[]), the variant val chose at the 800-step CPU schedule,
+# trained for that config's 1,200 steps (docs/results.md, "Base detector: FSD"); drop
+# `cfg_options` for the offline 9-frame input. With `--train-root data/synthetic/bench/train`
+# every model below that does not exist is trained first, in order: FSD, then (after FSD has
+# detected every train frame) the rescorer and the refiner on FSD's tracks of the train split.
+# Proposals, refiner and post-processing as configs/autolabel/autolabel_synthetic.py:
 _base_ = ['../_base_/autolabel.py']
 
 models = 'work_dirs/main/models_fsd'

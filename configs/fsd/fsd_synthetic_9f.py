@@ -7,8 +7,10 @@
 #   seg head 32, 64; SIR, cluster head and RoI head 64-wide (FSD 128 / 1024 / 128, 512);
 #   3 RoI blocks instead of 6; 128 sampled RoIs per frame instead of 256;
 # * foreground warm-up 200 iterations of top-k, buffer over 300 (FSD 4000 / 8000);
-# * schedule: 2 epochs of every 2nd bench train frame, 2 frames per step = 800 steps
-#   (FSD: 12 epochs of all Waymo frames at 16 per step).
+# * schedule: 3 epochs of every 2nd bench train frame, 2 frames per step = 1,200 steps
+#   (FSD: 12 epochs of all Waymo frames at 16 per step). Most of the boxes are learned while
+#   the one-cycle rate anneals; at 2 epochs the val curve was still steep for every seed
+#   (docs/results.md, "Base detector: FSD", learning curves).
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 data_root = 'data/synthetic/bench/'
@@ -18,7 +20,7 @@ load_dim = 5
 use_dim = 4                            # x, y, z, intensity
 point_channels = use_dim + 1           # + time
 voxel_size = [0.4, 0.4, 0.3]
-max_epochs = 2
+max_epochs = 3
 frame_interval = 2                     # every 2nd training frame per epoch
 lr = 3e-3
 

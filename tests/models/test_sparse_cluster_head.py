@@ -67,3 +67,51 @@ def test_proposals_threshold_nms_cap_and_samples():
     torch.testing.assert_close(test[0].boxes[0], car)
     assert len(head.get_proposals(out, centres, batch, 2, max_num=1)[0].boxes) == 2  # per task
     assert len(head.get_proposals(out, centres, batch, 2, score_thr=0.95)[0].boxes) == 0
+
+
+def test_direction_bins_golden_and_round_trip():
+    from ctrl_plugin.models.heads import apply_direction_bins, direction_bins
+    off = -math.pi / 4
+    yaw = torch.tensor([0.0, math.pi / 2, math.pi, -math.pi / 2, -math.pi / 4, 3.0])
+    # bin 0 is [−π/4, 3π/4): 0 and π/2 in it, π and −π/2 in bin 1; −π/4 starts bin 0
+    assert direction_bins(yaw, off).tolist() == [0, 0, 1, 1, 0, 1]
+    # any regressed yaw on the right axis, either way round, decodes to the GT with its bin
+    for turned in (yaw, yaw + math.pi):
+        back = apply_direction_bins(turned, direction_bins(yaw, off), off)
+        err = torch.remainder(back - yaw + math.pi, 2 * math.pi) - math.pi
+        assert err.abs().max() < 1e-5
+    assert (apply_direction_bins(yaw + 7.0, torch.ones(6), off).abs() <= math.pi).all()
+
+
+def test_direction_classifier_branch_loss_and_decoding():
+    from ctrl_plugin.models.heads import ClusterHeadOutput
+    off = -math.pi / 4
+    cfg = dict(type='SparseClusterHead', in_channels=16, shared_channels=(32,),
+               head_channels=8, num_classes=1)
+    plain = MODELS.build(cfg)
+    head = MODELS.build(dict(cfg, use_direction_classifier=True, dir_offset=off))
+    extra = sum(p.numel() for p in head.parameters()) - sum(p.numel()
+                                                            for p in plain.parameters())
+    # the dir branch: 2 Linear without bias, 2 LayerNorms (weight + bias), Linear(8, 2) + bias
+    assert extra == 32 * 8 + 8 * 8 + 2 * (8 + 8) + 8 * 2 + 2
+    out = head(torch.randn(3, 16))
+    assert out.dir_logits.shape == (3, 1, 2) and plain(torch.randn(3, 16)).dir_logits is None
+    centres = torch.tensor([[0.0, 0.0, 0.5], [10.0, 0.0, 0.5], [30.0, 0.0, 0.5]])
+    gt = torch.tensor([[0.0, 0.0, 0.0, 4.5, 1.9, 1.6, math.pi],
+                       [10.0, 0.0, 0.0, 4.5, 1.9, 1.6, 0.2]])
+    t = head.get_targets(centres, torch.zeros(3, dtype=torch.int64), [gt],
+                         [torch.zeros(2, dtype=torch.int64)])
+    losses = head.loss(out, t)
+    # cross entropy (weight 0.2) of bins [1, 0] averaged over the 2 positives
+    expect = 0.2 * torch.nn.functional.cross_entropy(out.dir_logits[:2, 0],
+                                                     torch.tensor([1, 0]))
+    torch.testing.assert_close(losses['loss_dir.task0'], expect)
+    sum(losses.values()).backward()
+    assert all(p.grad is not None for p in head.parameters())
+    # decoding: the regression points the wrong way (yaw 0 for a GT of π), the bin wins
+    codes = encode_cluster_boxes(gt[[0]].clone().index_fill_(1, torch.tensor([6]), 0.0),
+                                 centres[[0]])[:, None]
+    for logits, expect_yaw in (([0.0, 5.0], -math.pi), ([5.0, 0.0], 0.0)):
+        o = ClusterHeadOutput(torch.tensor([[3.0]]), codes, torch.tensor([[logits]]))
+        prop = head.get_proposals(o, centres[[0]], torch.zeros(1, dtype=torch.int64), 1)[0]
+        assert abs(prop.boxes[0, 6].item() - expect_yaw) < 1e-5

@@ -11,7 +11,9 @@ from .sparse_cluster_head import (
     ClusterTargets,
     Proposals,
     SparseClusterHead,
+    apply_direction_bins,
     decode_cluster_boxes,
+    direction_bins,
     encode_cluster_boxes,
 )
 from .track_refine_head import RoiPairs, TrackRefineHead, group_points
@@ -21,5 +23,6 @@ from .vote_seg_head import SegOutput, SegTargets, VoteSegHead, decode_votes, enc
 __all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points', 'SegOutput',
            'SegTargets', 'VoteSegHead', 'decode_votes', 'encode_votes', 'ClusterHeadOutput',
            'ClusterTargets', 'Proposals', 'SparseClusterHead', 'decode_cluster_boxes',
+           'direction_bins', 'apply_direction_bins',
            'encode_cluster_boxes', 'GroupCorrectionHead', 'RoIHeadOutput', 'corner_loss',
            'decode_roi_deltas', 'encode_roi_deltas']

@@ -9,7 +9,17 @@ with ``gt_xyz`` the **bottom** centre of the LiDAR box ``(x, y, z_bottom, l, w, 
 positive when its centre lies inside a GT box of class ``t`` of its sample (the first such box).
 Losses per task: sigmoid focal (γ 2, α 0.25, weight 2, averaged over the clusters) and L1 on
 centre (0.5), size (0.5) and the sin/cos pair (0.2), averaged over the positives.
+
+Direction classifier (ours, off by default; FSD has none): with
+``use_direction_classifier=True`` each task also has a ``dir`` branch of 2 logits, the half
+turn the heading lies in, ``bin = ⌊((yaw − dir_offset) mod 2π) / π⌋`` (mmdet3d's anchor-head
+convention), trained by cross entropy (0.2) on the positives. At decoding the regressed yaw is
+folded into ``[dir_offset, dir_offset + π)`` and turned by ``π · argmax`` of the logits
+(:func:`apply_direction_bins`): the sin/cos regression gives the axis, the classifier the way
+it points. Without it the heading of a nearly front-back symmetric object (a pedestrian) comes
+from the sign of a regressed vector that averages to zero.
 """
+import math
 from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import torch
@@ -33,11 +43,27 @@ def decode_cluster_boxes(codes: torch.Tensor, centres: torch.Tensor) -> torch.Te
                       torch.atan2(codes[:, 6:7], codes[:, 7:8])], dim=1)
 
 
+def direction_bins(yaw: torch.Tensor, dir_offset: float) -> torch.Tensor:
+    """``(…,)`` yaw (radians) → ``(…,)`` int64 half-turn bin in {0, 1} (module docstring)."""
+    rot = torch.remainder(yaw - dir_offset, 2 * math.pi)
+    return torch.clamp(torch.floor(rot / math.pi), 0, 1).to(torch.int64)
+
+
+def apply_direction_bins(yaw: torch.Tensor, bins: torch.Tensor, dir_offset: float
+                         ) -> torch.Tensor:
+    """Regressed ``yaw (…,)`` folded into ``[dir_offset, dir_offset + π)``, turned by
+    ``π · bins (…,)``, wrapped to ``[−π, π)`` (radians)."""
+    folded = torch.remainder(yaw - dir_offset, math.pi) + dir_offset + math.pi * bins.to(yaw)
+    return torch.remainder(folded + math.pi, 2 * math.pi) - math.pi
+
+
 class ClusterHeadOutput(NamedTuple):
-    """Per cluster and task (class): ``scores (K, C)`` logits and ``codes (K, C, 8)``."""
+    """Per cluster and task (class): ``scores (K, C)`` logits, ``codes (K, C, 8)`` and, with
+    the direction classifier, ``dir_logits (K, C, 2)`` (None without)."""
 
     scores: torch.Tensor
     codes: torch.Tensor
+    dir_logits: Optional[torch.Tensor] = None
 
 
 class Proposals(NamedTuple):
@@ -65,6 +91,9 @@ class SparseClusterHead(BaseModule):
         num_classes: task heads, one per class.
         head_channels: hidden width of each branch (two layers; FSD 128).
         loss_cls, loss_center, loss_size, loss_rot: loss configs (``MODELS``; default FSD's).
+        use_direction_classifier: add the 2-bin direction branch (ours; module docstring).
+        dir_offset: start of bin 0, radians (−π/4: cars along the axes sit mid-bin).
+        loss_dir: its loss config (default cross entropy, weight 0.2); unused without it.
     """
 
     BRANCHES = (('center', 3), ('dim', 3), ('rot', 2), ('score', 1))
@@ -73,13 +102,20 @@ class SparseClusterHead(BaseModule):
                  num_classes: int = 3, head_channels: int = 128,
                  loss_cls: Optional[dict] = None, loss_center: Optional[dict] = None,
                  loss_size: Optional[dict] = None, loss_rot: Optional[dict] = None,
-                 init_cfg=None) -> None:
+                 use_direction_classifier: bool = False, dir_offset: float = -math.pi / 4,
+                 loss_dir: Optional[dict] = None, init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
         self.shared = linear_blocks([in_channels, *shared_channels], 'relu')
         c = shared_channels[-1]
+        branches = self.BRANCHES + ((('dir', 2),) if use_direction_classifier else ())
         self.tasks = nn.ModuleList(nn.ModuleDict({
             name: linear_blocks([c, head_channels, head_channels], 'relu', out=out)
-            for name, out in self.BRANCHES}) for _ in range(num_classes))
+            for name, out in branches}) for _ in range(num_classes))
+        self.use_direction_classifier = use_direction_classifier
+        self.dir_offset = float(dir_offset)
+        self.loss_dir = MODELS.build(loss_dir or dict(
+            type='mmdet.CrossEntropyLoss', use_sigmoid=False, loss_weight=0.2)
+        ) if use_direction_classifier else None
         self.num_classes = num_classes
         self.loss_cls = MODELS.build(loss_cls or dict(
             type='mmdet.FocalLoss', use_sigmoid=True, gamma=2.0, alpha=0.25, loss_weight=2.0))
@@ -90,11 +126,14 @@ class SparseClusterHead(BaseModule):
     def forward(self, feats: torch.Tensor) -> ClusterHeadOutput:
         """Scores and box codes of every cluster for every task."""
         x = self.shared(feats)
-        scores, codes = [], []
+        scores, codes, dirs = [], [], []
         for task in self.tasks:
             scores.append(task['score'](x)[:, 0])
             codes.append(torch.cat([task['center'](x), task['dim'](x), task['rot'](x)], 1))
-        return ClusterHeadOutput(torch.stack(scores, 1), torch.stack(codes, 1))
+            if self.use_direction_classifier:
+                dirs.append(task['dir'](x))
+        return ClusterHeadOutput(torch.stack(scores, 1), torch.stack(codes, 1),
+                                 torch.stack(dirs, 1) if dirs else None)
 
     def get_targets(self, centres: torch.Tensor, batch: torch.Tensor,
                     gt_boxes: List[torch.Tensor], gt_labels: List[torch.Tensor]
@@ -133,6 +172,11 @@ class SparseClusterHead(BaseModule):
                                      ('rot', slice(6, 8), self.loss_rot)):
                 losses[f'loss_{name}.task{t}'] = loss(pred[:, cols], tgt[:, cols],
                                                       avg_factor=n) if pos.any() else zero
+            if self.loss_dir is not None:
+                yaw = torch.atan2(tgt[:, 6], tgt[:, 7])
+                losses[f'loss_dir.task{t}'] = self.loss_dir(
+                    out.dir_logits[pos, t], direction_bins(yaw, self.dir_offset),
+                    avg_factor=n) if pos.any() else out.dir_logits.sum() * 0.0
         return losses
 
     @torch.no_grad()
@@ -155,6 +199,9 @@ class SparseClusterHead(BaseModule):
                 if not keep.any():
                     continue
                 box = decode_cluster_boxes(out.codes[sel[keep], t], centres[sel[keep]])
+                if out.dir_logits is not None:
+                    bins = out.dir_logits[sel[keep], t].argmax(1)
+                    box[:, 6] = apply_direction_bins(box[:, 6], bins, self.dir_offset)
                 s = s[keep]
                 if nms_thr is not None:
                     idx = rotated_nms(box, s, float(nms_thr))

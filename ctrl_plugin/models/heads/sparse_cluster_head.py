@@ -16,8 +16,8 @@ turn the heading lies in, ``bin = ⌊((yaw − dir_offset) mod 2π) / π⌋`` (m
 convention), trained by cross entropy (0.2) on the positives. At decoding the regressed yaw is
 folded into ``[dir_offset, dir_offset + π)`` and turned by ``π · argmax`` of the logits
 (:func:`apply_direction_bins`): the sin/cos regression gives the axis, the classifier the way
-it points. Without it the heading of a nearly front-back symmetric object (a pedestrian) comes
-from the sign of a regressed vector that averages to zero.
+it points. Without it the way a box points comes only from the regressed sin/cos pair (the
+second stage keeps it). No target can tell the way an object symmetric front to back points.
 """
 import math
 from typing import Dict, List, NamedTuple, Optional, Sequence

@@ -27,7 +27,7 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
-from ...geometry import points_in_boxes_index
+from ...geometry import points_in_boxes_index, wrap_yaw
 from ..layers import linear_blocks
 
 
@@ -54,7 +54,7 @@ def apply_direction_bins(yaw: torch.Tensor, bins: torch.Tensor, dir_offset: floa
     """Regressed ``yaw (…,)`` folded into ``[dir_offset, dir_offset + π)``, turned by
     ``π · bins (…,)``, wrapped to ``[−π, π)`` (radians)."""
     folded = torch.remainder(yaw - dir_offset, math.pi) + dir_offset + math.pi * bins.to(yaw)
-    return torch.remainder(folded + math.pi, 2 * math.pi) - math.pi
+    return wrap_yaw(folded)
 
 
 class ClusterHeadOutput(NamedTuple):
@@ -172,7 +172,7 @@ class SparseClusterHead(BaseModule):
                                      ('rot', slice(6, 8), self.loss_rot)):
                 losses[f'loss_{name}.task{t}'] = loss(pred[:, cols], tgt[:, cols],
                                                       avg_factor=n) if pos.any() else zero
-            if self.loss_dir is not None:
+            if self.use_direction_classifier:
                 yaw = torch.atan2(tgt[:, 6], tgt[:, 7])
                 losses[f'loss_dir.task{t}'] = self.loss_dir(
                     out.dir_logits[pos, t], direction_bins(yaw, self.dir_offset),

@@ -2,6 +2,7 @@
 code round trip, assignment by cluster centre in GT boxes per task, losses."""
 import math
 
+import pytest
 import torch
 from mmdet3d.registry import MODELS
 
@@ -115,3 +116,42 @@ def test_direction_classifier_branch_loss_and_decoding():
         o = ClusterHeadOutput(torch.tensor([[3.0]]), codes, torch.tensor([[logits]]))
         prop = head.get_proposals(o, centres[[0]], torch.zeros(1, dtype=torch.int64), 1)[0]
         assert abs(prop.boxes[0, 6].item() - expect_yaw) < 1e-5
+
+
+def test_direction_classifier_for_some_tasks_only():
+    from ctrl_plugin.models.heads import ClusterHeadOutput
+    cfg = dict(type='SparseClusterHead', in_channels=16, shared_channels=(32,),
+               head_channels=8, num_classes=3, use_direction_classifier=True)
+    every = MODELS.build(cfg)
+    cars = MODELS.build(dict(cfg, direction_tasks=[0]))
+    assert every.direction_tasks == (0, 1, 2) and cars.direction_tasks == (0,)
+    assert ['dir' in task for task in cars.tasks] == [True, False, False]
+    # two fewer branches of 32 * 8 + 8 * 8 + 2 * (8 + 8) + 8 * 2 + 2 parameters
+    n = lambda m: sum(p.numel() for p in m.parameters())  # noqa: E731
+    assert n(every) - n(cars) == 2 * (32 * 8 + 8 * 8 + 2 * (8 + 8) + 8 * 2 + 2)
+    out = cars(torch.randn(4, 16))
+    assert out.dir_logits.shape == (4, 3, 2) and (out.dir_logits[:, 1:] == 0).all()
+    centres = torch.tensor([[0.0, 0.0, 0.5], [10.0, 0.0, 0.5], [20.0, 0.0, 0.5],
+                            [30.0, 0.0, 0.5]])
+    gt = torch.tensor([[0.0, 0.0, 0.0, 4.5, 1.9, 1.6, 0.3],
+                       [10.0, 0.0, 0.0, 0.8, 0.6, 1.7, 2.5],
+                       [20.0, 0.0, 0.0, 1.8, 0.6, 1.7, -2.5]])
+    t = cars.get_targets(centres, torch.zeros(4, dtype=torch.int64), [gt],
+                         torch.tensor([[0, 1, 2]]))
+    losses = cars.loss(out, t)
+    assert 'loss_dir.task0' in losses
+    assert 'loss_dir.task1' not in losses and 'loss_dir.task2' not in losses
+    sum(losses.values()).backward()
+    assert all(p.grad is not None for p in cars.parameters())
+    # decoding: the bin turns the car; the pedestrian keeps its regressed yaw of 2.5 rad
+    codes = torch.stack([encode_cluster_boxes(gt[[0]], centres[[0]])[0],
+                         encode_cluster_boxes(gt[[1]], centres[[0]])[0],
+                         encode_cluster_boxes(gt[[2]], centres[[0]])[0]])[None]
+    logits = torch.tensor([[[0.0, 5.0], [5.0, 0.0], [5.0, 0.0]]])
+    o = ClusterHeadOutput(torch.full((1, 3), 3.0), codes, logits)
+    prop = cars.get_proposals(o, centres[[0]], torch.zeros(1, dtype=torch.int64), 1)[0]
+    yaw = {int(lab): float(y) for lab, y in zip(prop.labels, prop.boxes[:, 6])}
+    assert abs(yaw[0] - (0.3 - math.pi)) < 1e-5
+    assert abs(yaw[1] - 2.5) < 1e-5 and abs(yaw[2] + 2.5) < 1e-5
+    with pytest.raises(ValueError, match='direction_tasks'):
+        MODELS.build(dict(cfg, direction_tasks=[3]))

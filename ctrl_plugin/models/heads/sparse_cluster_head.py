@@ -13,7 +13,8 @@ centre (0.5), size (0.5) and the sin/cos pair (0.2), averaged over the positives
 Direction classifier (ours, off by default; FSD has none): with
 ``use_direction_classifier=True`` each task also has a ``dir`` branch of 2 logits, the half
 turn the heading lies in, ``bin = ⌊((yaw − dir_offset) mod 2π) / π⌋`` (mmdet3d's anchor-head
-convention), trained by cross entropy (0.2) on the positives. At decoding the regressed yaw is
+convention), trained by cross entropy (0.2) on the positives; ``direction_tasks`` limits the
+branch to some classes (e.g. ``[0]``: cars only). At decoding the regressed yaw is
 folded into ``[dir_offset, dir_offset + π)`` and turned by ``π · argmax`` of the logits
 (:func:`apply_direction_bins`): the sin/cos regression gives the axis, the classifier the way
 it points. Without it the way a box points comes only from the regressed sin/cos pair (the
@@ -59,7 +60,8 @@ def apply_direction_bins(yaw: torch.Tensor, bins: torch.Tensor, dir_offset: floa
 
 class ClusterHeadOutput(NamedTuple):
     """Per cluster and task (class): ``scores (K, C)`` logits, ``codes (K, C, 8)`` and, with
-    the direction classifier, ``dir_logits (K, C, 2)`` (None without)."""
+    the direction classifier, ``dir_logits (K, C, 2)`` (None without; zeros for a task
+    without the branch, which decoding leaves as regressed)."""
 
     scores: torch.Tensor
     codes: torch.Tensor
@@ -94,6 +96,7 @@ class SparseClusterHead(BaseModule):
         use_direction_classifier: add the 2-bin direction branch (ours; module docstring).
         dir_offset: start of bin 0, radians (−π/4: cars along the axes sit mid-bin).
         loss_dir: its loss config (default cross entropy, weight 0.2); unused without it.
+        direction_tasks: the tasks (class indices) that get the branch; None: all of them.
     """
 
     BRANCHES = (('center', 3), ('dim', 3), ('rot', 2), ('score', 1))
@@ -103,15 +106,24 @@ class SparseClusterHead(BaseModule):
                  loss_cls: Optional[dict] = None, loss_center: Optional[dict] = None,
                  loss_size: Optional[dict] = None, loss_rot: Optional[dict] = None,
                  use_direction_classifier: bool = False, dir_offset: float = -math.pi / 4,
-                 loss_dir: Optional[dict] = None, init_cfg=None) -> None:
+                 loss_dir: Optional[dict] = None,
+                 direction_tasks: Optional[Sequence[int]] = None, init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
         self.shared = linear_blocks([in_channels, *shared_channels], 'relu')
         c = shared_channels[-1]
-        branches = self.BRANCHES + ((('dir', 2),) if use_direction_classifier else ())
+        if direction_tasks is None:
+            direction_tasks = range(num_classes)
+        bad = [t for t in direction_tasks if not 0 <= int(t) < num_classes]
+        if bad:
+            raise ValueError(f'SparseClusterHead: direction_tasks {list(direction_tasks)} '
+                             f'names tasks outside 0..{num_classes - 1}: {bad}')
+        self.direction_tasks = tuple(sorted({int(t) for t in direction_tasks})
+                                     ) if use_direction_classifier else ()
         self.tasks = nn.ModuleList(nn.ModuleDict({
             name: linear_blocks([c, head_channels, head_channels], 'relu', out=out)
-            for name, out in branches}) for _ in range(num_classes))
-        self.use_direction_classifier = use_direction_classifier
+            for name, out in self.BRANCHES + ((('dir', 2),) if t in self.direction_tasks
+                                              else ())}) for t in range(num_classes))
+        self.use_direction_classifier = bool(self.direction_tasks)
         self.dir_offset = float(dir_offset)
         self.loss_dir = MODELS.build(loss_dir or dict(
             type='mmdet.CrossEntropyLoss', use_sigmoid=False, loss_weight=0.2)
@@ -131,7 +143,7 @@ class SparseClusterHead(BaseModule):
             scores.append(task['score'](x)[:, 0])
             codes.append(torch.cat([task['center'](x), task['dim'](x), task['rot'](x)], 1))
             if self.use_direction_classifier:
-                dirs.append(task['dir'](x))
+                dirs.append(task['dir'](x) if 'dir' in task else x.new_zeros((len(x), 2)))
         return ClusterHeadOutput(torch.stack(scores, 1), torch.stack(codes, 1),
                                  torch.stack(dirs, 1) if dirs else None)
 
@@ -172,7 +184,7 @@ class SparseClusterHead(BaseModule):
                                      ('rot', slice(6, 8), self.loss_rot)):
                 losses[f'loss_{name}.task{t}'] = loss(pred[:, cols], tgt[:, cols],
                                                       avg_factor=n) if pos.any() else zero
-            if self.use_direction_classifier:
+            if t in self.direction_tasks:
                 yaw = torch.atan2(tgt[:, 6], tgt[:, 7])
                 losses[f'loss_dir.task{t}'] = self.loss_dir(
                     out.dir_logits[pos, t], direction_bins(yaw, self.dir_offset),
@@ -199,7 +211,7 @@ class SparseClusterHead(BaseModule):
                 if not keep.any():
                     continue
                 box = decode_cluster_boxes(out.codes[sel[keep], t], centres[sel[keep]])
-                if out.dir_logits is not None:
+                if out.dir_logits is not None and t in self.direction_tasks:
                     bins = out.dir_logits[sel[keep], t].argmax(1)
                     box[:, 6] = apply_direction_bins(box[:, 6], bins, self.dir_offset)
                 s = s[keep]
@@ -217,4 +229,3 @@ class SparseClusterHead(BaseModule):
                 result.append(Proposals(centres.new_zeros((0, 7)), centres.new_zeros(0),
                                         torch.zeros(0, dtype=torch.int64, device=centres.device)))
         return result
-

@@ -11,7 +11,7 @@ import sys
 
 from mmengine.runner import Runner
 
-from ctrl_plugin.apis import enable_tta, load_config, parse_runner_args
+from ctrl_plugin.apis import close_process_group, enable_tta, load_config, parse_runner_args
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -46,7 +46,9 @@ def main(argv=None) -> dict:
         raise SystemExit(f'checkpoint {args.checkpoint} does not fit the model of '
                          f'{args.config} (--allow-partial-load to load it anyway, with a '
                          f'warning):\n{err}') from None
-    return runner.test()
+    metrics = runner.test()
+    close_process_group()
+    return metrics
 
 
 if __name__ == '__main__':

@@ -12,7 +12,7 @@ import sys
 from mmengine.config import Config
 from mmengine.runner import Runner
 
-from ctrl_plugin.apis import load_config, parse_runner_args
+from ctrl_plugin.apis import close_process_group, load_config, parse_runner_args
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -106,6 +106,7 @@ def main(argv=None) -> int:
     runner = Runner.from_cfg(cfg)
     check_start(runner, cfg, args.allow_partial_load)
     runner.train()
+    close_process_group()
     return 0
 
 

@@ -168,3 +168,14 @@ def run_test_loop(cfg: Config, checkpoint: str) -> dict:
     runner = Runner.from_cfg(cfg)
     runner.load_checkpoint(checkpoint, strict=True)
     return runner.test()
+
+
+def close_process_group() -> None:
+    """End a distributed run on every rank together: a barrier, then the process group is
+    destroyed (PyTorch asks for this at the end of a run; without it a rank that reaches
+    interpreter exit first tears down its gloo / NCCL threads while the other ranks may still
+    be talking to it). Does nothing outside a distributed run."""
+    import torch.distributed as dist
+    if dist.is_available() and dist.is_initialized():
+        dist.barrier()
+        dist.destroy_process_group()

@@ -123,7 +123,10 @@ def test_train_over_two_processes_on_cpu(tiny_track_db, tmp_path):
                           '--work-dir', str(work), '--launcher', 'pytorch', '--cfg-options',
                           *opts], cwd=REPO, capture_output=True, text=True, timeout=600,
                          env=dict(os.environ, OMP_NUM_THREADS='1'))
-    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    # on failure: the end of stdout, and the start of stderr too (a rank's own error comes
+    # before torchrun's traceback of the other ranks)
+    assert run.returncode == 0, (run.stdout[-2000:] + run.stderr[:3000] + '\n…\n'
+                                 + run.stderr[-2000:])
     log = run.stdout + run.stderr
     assert 'Distributed training: True' in log and "backend='gloo'" in log
     state = torch.load(work / 'epoch_1.pth', map_location='cpu', weights_only=False)

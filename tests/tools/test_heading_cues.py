@@ -1,0 +1,61 @@
+"""tools/analysis_tools/heading_cues.py: the ego-on-the-left rule, heading errors, nearest
+matches, and the table of a written sequence with detections."""
+import math
+
+import numpy as np
+
+from ..conftest import load_tool
+
+
+def test_ego_on_left_golden_and_rotation_invariant():
+    tool = load_tool('heading_cues', 'tools')
+    boxes = np.array([[0.0, -5.0, 0.0, 4.0, 2.0, 1.5, 0.0],       # right of ego, heading +x
+                      [0.0, 5.0, 0.0, 4.0, 2.0, 1.5, 0.0],        # left of ego, heading +x
+                      [0.0, 5.0, 0.0, 4.0, 2.0, 1.5, math.pi],    # left of ego, heading −x
+                      [10.0, 0.0, 0.0, 4.0, 2.0, 1.5, math.pi / 2]])
+    assert tool.ego_on_left(boxes).tolist() == [True, False, True, True]
+    # a rotation of the scene about the ego keeps the rule; a mirror (y → −y) inverts it
+    for a in (0.3, 2.0, -2.9):
+        c, s = math.cos(a), math.sin(a)
+        rot = boxes.copy()
+        rot[:, 0], rot[:, 1] = c * boxes[:, 0] - s * boxes[:, 1], s * boxes[:, 0] + c * boxes[:, 1]
+        rot[:, 6] += a
+        assert tool.ego_on_left(rot).tolist() == [True, False, True, True]
+    mirror = boxes * np.array([1, -1, 1, 1, 1, 1, -1])
+    assert tool.ego_on_left(mirror).tolist() == [False, True, False, False]
+
+
+def test_heading_error_and_nearest_matches():
+    tool = load_tool('heading_cues', 'tools')
+    np.testing.assert_allclose(tool.heading_error(np.array([0.1, 3.0, -3.0, 7.0]),
+                                                  np.array([-0.1, -3.0, 3.0, 0.0])),
+                               [0.2, 2 * math.pi - 6.0, 2 * math.pi - 6.0, 7.0 - 2 * math.pi],
+                               atol=1e-12)
+    det = np.array([[0.0, 0.0, 0, 1, 1, 1, 0], [5.0, 0.2, 0, 1, 1, 1, 0]])
+    gt = np.array([[0.3, 0.0, 0, 1, 1, 1, 0], [5.0, 0.0, 0, 1, 1, 1, 0],
+                   [9.0, 0.0, 0, 1, 1, 1, 0]])
+    assert tool.nearest_matches(det, gt, 0.5).tolist() == [0, 1, -1]
+    assert tool.nearest_matches(det[:0], gt, 0.5).tolist() == [-1, -1, -1]
+    assert tool.nearest_matches(det, gt[:0], 0.5).tolist() == []
+
+
+def test_table_of_a_sequence_with_detections(tiny_sequence, tmp_path, capsys):
+    tool = load_tool('heading_cues', 'tools')
+    root, seq = tiny_sequence
+    gt = np.stack([f.gt.bboxes_3d[0] for f in seq.frames])
+    boxes = gt.copy()
+    boxes[:2, 6] += math.pi                    # two of five turned by π
+    det_dir = tmp_path / 'dets'
+    det_dir.mkdir()
+    np.savez(det_dir / 'tiny.npz', frame_idx=np.arange(5), bbox_3d=boxes,
+             score=np.full(5, 0.9), label=np.zeros(5, np.int64))
+    assert tool.main(['--seq-root', str(root), '--detections', str(det_dir)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    car = next(line for line in out if line.startswith('Car')).split()
+    # 5 GT boxes, the car drives beside the ego with the ego on its right; 5 matched,
+    # 60 % right, 0 % sideways, 40 % turned, weight (3 · 1 + 2 · 0) / 5
+    assert car[1:] == ['5', '0.0', '5', '60.0', '0.0', '40.0', '0.600', '100.0', '60.0']
+    # a sequence without its detections file: a clear error, exit 2
+    (det_dir / 'tiny.npz').unlink()
+    assert tool.main(['--seq-root', str(root), '--detections', str(det_dir)]) == 2
+    assert 'no detections for tiny' in capsys.readouterr().err

@@ -1,0 +1,157 @@
+"""Which way objects point, and which way a detector says they point: per class, the share of
+GT boxes that have the ego on their left (what right-hand traffic gives an object driving
+beside the ego's road), and, with ``--detections``, the heading errors of the detections
+nearest each GT box.
+
+    python tools/analysis_tools/heading_cues.py --seq-root data/synthetic/bench/train
+    python tools/analysis_tools/heading_cues.py --seq-root data/synthetic/bench/val \
+        --frame-interval 4 --detections work_dirs/main/fsd/val/detections
+
+Boxes are mmdet3d LiDAR boxes ``(x, y, z_bottom, l, w, h, yaw)`` in each frame's **ego** frame
+(GT from the sequences, detections from ``<sequence>.npz`` files with ``frame_idx``,
+``bbox_3d``, ``score``, ``label``, as the auto-labeller writes them). GT boxes count with at
+least ``--min-points`` LiDAR points. A GT box's detection: the nearest of its class in BEV
+centre distance, within ``--max-dist`` m, score ≥ ``--score-thr``. Heading error: ``|Δyaw|``
+wrapped into [0, π]; *weight*: ``1 − |Δyaw| / π``, the factor Waymo's APH gives a true
+positive (a heading at random averages 0.5). These are our inspection numbers, not a metric
+of the evaluator. A mirror flip of the training data (``RandomFlip3D`` about one axis)
+turns "ego on the left" into "ego on the right"; a rotation keeps it.
+"""
+import argparse
+import os
+import sys
+from typing import Dict, List, NamedTuple
+
+import numpy as np
+
+from ctrl_plugin.sequences import list_sequences, read_sequence
+
+
+def ego_on_left(boxes: np.ndarray) -> np.ndarray:
+    """``(N, 7)`` ego-frame boxes → ``(N,)`` bool: the ego (origin) lies to the left of the
+    box's heading (z-component of heading × (origin − centre) > 0)."""
+    x, y, yaw = boxes[:, 0], boxes[:, 1], boxes[:, 6]
+    return np.sin(yaw) * x - np.cos(yaw) * y > 0
+
+
+def heading_error(pred_yaw: np.ndarray, gt_yaw: np.ndarray) -> np.ndarray:
+    """``|Δyaw|`` wrapped into [0, π] (radians), elementwise."""
+    return np.abs(np.remainder(pred_yaw - gt_yaw + np.pi, 2 * np.pi) - np.pi)
+
+
+def nearest_matches(det_boxes: np.ndarray, gt_boxes: np.ndarray, max_dist: float
+                    ) -> np.ndarray:
+    """Per GT box the index of the nearest detection in BEV centre distance (≤ ``max_dist``
+    m), −1 where none: ``(G,)`` int64. Detections may serve several GT boxes."""
+    if not len(det_boxes) or not len(gt_boxes):
+        return np.full(len(gt_boxes), -1, dtype=np.int64)
+    d = np.hypot(gt_boxes[:, None, 0] - det_boxes[None, :, 0],
+                 gt_boxes[:, None, 1] - det_boxes[None, :, 1])
+    j = d.argmin(1)
+    return np.where(d[np.arange(len(gt_boxes)), j] <= max_dist, j, -1).astype(np.int64)
+
+
+class HeadingRow(NamedTuple):
+    """One class: GT boxes counted, % with the ego on their left, and over the matched GT
+    boxes: count, % within 22.5° / about 90° (67.5–112.5°) / about π (> 157.5°), the mean
+    APH weight, and the % of GT and of matched detections pointing within 45° of the ego's
+    forward axis (+x)."""
+
+    name: str
+    gt: int
+    ego_left_pct: float
+    matched: int
+    right_pct: float
+    side_pct: float
+    turned_pct: float
+    weight: float
+    gt_forward_pct: float
+    det_forward_pct: float
+
+
+def heading_rows(gt: Dict[int, List[np.ndarray]], pairs: Dict[int, List[np.ndarray]],
+                 classes) -> List[HeadingRow]:
+    """Rows from per-class lists of ``(N, 7)`` GT boxes and of ``(M, 2)`` matched
+    ``(gt_yaw, det_yaw)`` pairs."""
+    rows = []
+    for c, name in enumerate(classes):
+        g = np.concatenate(gt.get(c, [np.zeros((0, 7))]))
+        p = np.concatenate(pairs.get(c, [np.zeros((0, 2))]))
+        pct = (lambda m: 100.0 * float(m.mean()) if len(m) else float('nan'))
+        e = heading_error(p[:, 1], p[:, 0])
+        forward = (lambda yaw: np.abs(np.remainder(yaw + np.pi, 2 * np.pi) - np.pi)
+                   < np.pi / 4)
+        rows.append(HeadingRow(name, len(g), pct(ego_on_left(g)), len(p),
+                               pct(e < np.pi / 8), pct(np.abs(e - np.pi / 2) < np.pi / 8),
+                               pct(e > 7 * np.pi / 8),
+                               float((1 - e / np.pi).mean()) if len(e) else float('nan'),
+                               pct(forward(p[:, 0])), pct(forward(p[:, 1]))))
+    return rows
+
+
+def main(argv=None) -> int:
+    """Print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seq-root', required=True, help='directory of sequences (GT)')
+    parser.add_argument('--frame-interval', type=int, default=1, help='every n-th frame')
+    parser.add_argument('--detections', help='directory of <sequence>.npz detections')
+    parser.add_argument('--min-points', type=int, default=5)
+    parser.add_argument('--max-dist', type=float, default=0.5, help='metres')
+    parser.add_argument('--score-thr', type=float, default=0.3)
+    args = parser.parse_args(argv)
+    if args.frame_interval < 1:
+        print('error: --frame-interval must be >= 1', file=sys.stderr)
+        return 2
+    names = list_sequences(args.seq_root)
+    if args.detections:
+        missing = [n for n in names
+                   if not os.path.isfile(os.path.join(args.detections, n + '.npz'))]
+        if missing:
+            print(f'error: {args.detections}: no detections for {", ".join(missing)}',
+                  file=sys.stderr)
+            return 2
+    gt, pairs, classes = {}, {}, None
+    for n in names:
+        seq = read_sequence(os.path.join(args.seq_root, n))
+        classes = classes or seq.metainfo['classes']
+        det = np.load(os.path.join(args.detections, n + '.npz')) if args.detections else None
+        for frame in seq.frames[::args.frame_interval]:
+            inst = frame.gt
+            if inst is None:
+                continue
+            keep = inst.num_lidar_pts >= args.min_points
+            boxes, labels = inst.bboxes_3d[keep], inst.labels[keep]
+            for c in np.unique(labels):
+                g = boxes[labels == c]
+                gt.setdefault(int(c), []).append(g)
+                if det is None:
+                    continue
+                m = ((det['frame_idx'] == frame.frame_idx) & (det['label'] == c)
+                     & (det['score'] >= args.score_thr))
+                d = det['bbox_3d'][m]
+                j = nearest_matches(d, g, args.max_dist)
+                hit = j >= 0
+                pairs.setdefault(int(c), []).append(np.stack([g[hit, 6], d[j[hit], 6]], 1))
+    if classes is None:
+        print(f'error: {args.seq_root}: no sequences', file=sys.stderr)
+        return 2
+    print(f'{args.seq_root}, every {args.frame_interval}. frame, GT boxes with ≥ '
+          f'{args.min_points} points' + (f'; detections {args.detections} (score ≥ '
+                                        f'{args.score_thr}, ≤ {args.max_dist} m)'
+                                        if args.detections else ''))
+    head = ('class', 'GT', 'ego left%') + (('matched', '<22.5°%', '~90°%', '~180°%', 'weight',
+                                            'GT fwd%', 'det fwd%') if args.detections else ())
+    print(''.join(f'{h:>10}' if i else f'{h:<12}' for i, h in enumerate(head)))
+    for r in heading_rows(gt, pairs, classes):
+        vals = [f'{r.gt:>10d}', f'{r.ego_left_pct:>10.1f}']
+        if args.detections:
+            vals += [f'{r.matched:>10d}', f'{r.right_pct:>10.1f}', f'{r.side_pct:>10.1f}',
+                     f'{r.turned_pct:>10.1f}', f'{r.weight:>10.3f}', f'{r.gt_forward_pct:>10.1f}',
+                     f'{r.det_forward_pct:>10.1f}']
+        print(f'{r.name:<12}' + ''.join(vals))
+    return 0
+
+
+if __name__ == '__main__':
+    from ctrl_plugin.utils.cli import run_cli
+    sys.exit(run_cli(main))

@@ -135,10 +135,10 @@ def main(argv=None) -> int:
     if classes is None:
         print(f'error: {args.seq_root}: no sequences', file=sys.stderr)
         return 2
+    where = (f'; detections {args.detections} (score ≥ {args.score_thr}, ≤ {args.max_dist} m)'
+             if args.detections else '')
     print(f'{args.seq_root}, every {args.frame_interval}. frame, GT boxes with ≥ '
-          f'{args.min_points} points' + (f'; detections {args.detections} (score ≥ '
-                                        f'{args.score_thr}, ≤ {args.max_dist} m)'
-                                        if args.detections else ''))
+          f'{args.min_points} points{where}')
     head = ('class', 'GT', 'ego left%') + (('matched', '<22.5°%', '~90°%', '~180°%', 'weight',
                                             'GT fwd%', 'det fwd%') if args.detections else ())
     print(''.join(f'{h:>10}' if i else f'{h:<12}' for i, h in enumerate(head)))

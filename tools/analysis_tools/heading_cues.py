@@ -51,6 +51,16 @@ def nearest_matches(det_boxes: np.ndarray, gt_boxes: np.ndarray, max_dist: float
     return np.where(d[np.arange(len(gt_boxes)), j] <= max_dist, j, -1).astype(np.int64)
 
 
+def _pct(mask: np.ndarray) -> float:
+    """Share of True in ``mask``, %; NaN when empty."""
+    return 100.0 * float(mask.mean()) if len(mask) else float('nan')
+
+
+def _forward(yaw: np.ndarray) -> np.ndarray:
+    """Whether ``yaw`` points within 45° of +x."""
+    return heading_error(yaw, np.zeros_like(yaw)) < np.pi / 4
+
+
 class HeadingRow(NamedTuple):
     """One class: GT boxes counted, % with the ego on their left, and over the matched GT
     boxes: count, % within 22.5° / about 90° (67.5–112.5°) / about π (> 157.5°), the mean
@@ -77,15 +87,12 @@ def heading_rows(gt: Dict[int, List[np.ndarray]], pairs: Dict[int, List[np.ndarr
     for c, name in enumerate(classes):
         g = np.concatenate(gt.get(c, [np.zeros((0, 7))]))
         p = np.concatenate(pairs.get(c, [np.zeros((0, 2))]))
-        pct = (lambda m: 100.0 * float(m.mean()) if len(m) else float('nan'))
         e = heading_error(p[:, 1], p[:, 0])
-        forward = (lambda yaw: np.abs(np.remainder(yaw + np.pi, 2 * np.pi) - np.pi)
-                   < np.pi / 4)
-        rows.append(HeadingRow(name, len(g), pct(ego_on_left(g)), len(p),
-                               pct(e < np.pi / 8), pct(np.abs(e - np.pi / 2) < np.pi / 8),
-                               pct(e > 7 * np.pi / 8),
+        rows.append(HeadingRow(name, len(g), _pct(ego_on_left(g)), len(p),
+                               _pct(e < np.pi / 8), _pct(np.abs(e - np.pi / 2) < np.pi / 8),
+                               _pct(e > 7 * np.pi / 8),
                                float((1 - e / np.pi).mean()) if len(e) else float('nan'),
-                               pct(forward(p[:, 0])), pct(forward(p[:, 1]))))
+                               _pct(_forward(p[:, 0])), _pct(_forward(p[:, 1]))))
     return rows
 
 

@@ -12,9 +12,9 @@ Boxes are mmdet3d LiDAR boxes ``(x, y, z_bottom, l, w, h, yaw)`` in each frame's
 ``bbox_3d``, ``score``, ``label``, as the auto-labeller writes them). GT boxes count with at
 least ``--min-points`` LiDAR points. A GT box's detection: the nearest of its class in BEV
 centre distance, within ``--max-dist`` m, score ≥ ``--score-thr``. Heading error: ``|Δyaw|``
-wrapped into [0, π]; *weight*: ``1 − |Δyaw| / π``, the factor Waymo's APH gives a true
-positive (a heading at random averages 0.5). These are our inspection numbers, not a metric
-of the evaluator. A mirror flip of the training data (``RandomFlip3D`` about one axis)
+wrapped into [0, π]; *weight*: ``1 − |Δyaw| / π`` (the evaluator's ``heading_weight``), the
+factor APH gives a true positive (a heading at random averages 0.5). These are our
+inspection numbers, not a metric of the evaluator. A mirror flip of the training data (``RandomFlip3D`` about one axis)
 turns "ego on the left" into "ego on the right"; a rotation keeps it.
 """
 import argparse
@@ -24,6 +24,8 @@ from typing import Dict, List, NamedTuple
 
 import numpy as np
 
+from ctrl_plugin.evaluation.functional.detection import heading_weight
+from ctrl_plugin.geometry import wrap_yaw
 from ctrl_plugin.sequences import list_sequences, read_sequence
 
 
@@ -36,7 +38,7 @@ def ego_on_left(boxes: np.ndarray) -> np.ndarray:
 
 def heading_error(pred_yaw: np.ndarray, gt_yaw: np.ndarray) -> np.ndarray:
     """``|Δyaw|`` wrapped into [0, π] (radians), elementwise."""
-    return np.abs(np.remainder(pred_yaw - gt_yaw + np.pi, 2 * np.pi) - np.pi)
+    return np.abs(wrap_yaw(pred_yaw - gt_yaw))
 
 
 def nearest_matches(det_boxes: np.ndarray, gt_boxes: np.ndarray, max_dist: float
@@ -91,7 +93,8 @@ def heading_rows(gt: Dict[int, List[np.ndarray]], pairs: Dict[int, List[np.ndarr
         rows.append(HeadingRow(name, len(g), _pct(ego_on_left(g)), len(p),
                                _pct(e < np.pi / 8), _pct(np.abs(e - np.pi / 2) < np.pi / 8),
                                _pct(e > 7 * np.pi / 8),
-                               float((1 - e / np.pi).mean()) if len(e) else float('nan'),
+                               float(heading_weight(p[:, 1], p[:, 0]).mean()) if len(p)
+                               else float('nan'),
                                _pct(_forward(p[:, 0])), _pct(_forward(p[:, 1]))))
     return rows
 
@@ -121,7 +124,10 @@ def main(argv=None) -> int:
     for n in names:
         seq = read_sequence(os.path.join(args.seq_root, n))
         classes = classes or seq.metainfo['classes']
-        det = np.load(os.path.join(args.detections, n + '.npz')) if args.detections else None
+        det = None
+        if args.detections:  # each array read once (an NpzFile re-reads a key on every access)
+            with np.load(os.path.join(args.detections, n + '.npz')) as f:
+                det = {k: f[k] for k in ('frame_idx', 'label', 'score', 'bbox_3d')}
         for frame in seq.frames[::args.frame_interval]:
             inst = frame.gt
             if inst is None:

@@ -123,7 +123,6 @@ class SparseClusterHead(BaseModule):
             name: linear_blocks([c, head_channels, head_channels], 'relu', out=out)
             for name, out in self.BRANCHES + ((('dir', 2),) if t in self.direction_tasks
                                               else ())}) for t in range(num_classes))
-        self.use_direction_classifier = bool(self.direction_tasks)
         self.dir_offset = float(dir_offset)
         self.loss_dir = MODELS.build(loss_dir or dict(
             type='mmdet.CrossEntropyLoss', use_sigmoid=False, loss_weight=0.2)
@@ -142,7 +141,7 @@ class SparseClusterHead(BaseModule):
         for task in self.tasks:
             scores.append(task['score'](x)[:, 0])
             codes.append(torch.cat([task['center'](x), task['dim'](x), task['rot'](x)], 1))
-            if self.use_direction_classifier:
+            if self.direction_tasks:
                 dirs.append(task['dir'](x) if 'dir' in task else x.new_zeros((len(x), 2)))
         return ClusterHeadOutput(torch.stack(scores, 1), torch.stack(codes, 1),
                                  torch.stack(dirs, 1) if dirs else None)

@@ -14,8 +14,9 @@ least ``--min-points`` LiDAR points. A GT box's detection: the nearest of its cl
 centre distance, within ``--max-dist`` m, score ≥ ``--score-thr``. Heading error: ``|Δyaw|``
 wrapped into [0, π]; *weight*: ``1 − |Δyaw| / π`` (the evaluator's ``heading_weight``), the
 factor APH gives a true positive (a heading at random averages 0.5). These are our
-inspection numbers, not a metric of the evaluator. A mirror flip of the training data (``RandomFlip3D`` about one axis)
-turns "ego on the left" into "ego on the right"; a rotation keeps it.
+inspection numbers, not a metric of the evaluator. A mirror flip of the training data
+(``RandomFlip3D`` about one axis) turns "ego on the left" into "ego on the right"; a rotation
+keeps it.
 """
 import argparse
 import os

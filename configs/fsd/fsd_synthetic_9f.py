@@ -53,6 +53,9 @@ train_pipeline = [
          flip_ratio_bev_vertical=0.5),
     dict(type='GlobalRotScaleTrans', rot_range=[-0.78539816, 0.78539816],
          scale_ratio_range=[0.95, 1.05], translation_std=[0, 0, 0.2]),
+    # a rotation by pi (both mirror flips at once, which keeps the traffic's handedness);
+    # prob 0: off, the released recipe's independent flips above do the augmenting
+    dict(type='RandomHalfTurn', prob=0.0),
     dict(type='PointsRangeFilter', point_cloud_range={{_base_.data_range}}),
     dict(type='ObjectRangeFilter', point_cloud_range={{_base_.data_range}}),
     dict(type='PointShuffle'),

@@ -39,6 +39,15 @@ def test_heading_error_and_nearest_matches():
     assert tool.nearest_matches(det, gt[:0], 0.5).tolist() == []
 
 
+def test_near_axis_golden():
+    tool = load_tool('heading_cues', 'tools')
+    deg = np.radians([0.0, 9.0, 11.0, 45.0, 85.0, 95.0, -179.0, 270.0, -100.5])
+    assert tool.near_axis(deg).tolist() == [True, True, False, False, True, True, True, True,
+                                            False]
+    rng = np.random.default_rng(0).uniform(-math.pi, math.pi, 200_000)
+    assert abs(tool.near_axis(rng).mean() - 2 / 9) < 0.005    # uniform: 4 · 20° / 360°
+
+
 def test_table_of_a_sequence_with_detections(tiny_sequence, tmp_path, capsys):
     tool = load_tool('heading_cues', 'tools')
     root, seq = tiny_sequence
@@ -53,8 +62,9 @@ def test_table_of_a_sequence_with_detections(tiny_sequence, tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     car = next(line for line in out if line.startswith('Car')).split()
     # 5 GT boxes, the car drives beside the ego with the ego on its right; 5 matched,
-    # 60 % right, 0 % sideways, 40 % turned, weight (3 · 1 + 2 · 0) / 5
-    assert car[1:] == ['5', '0.0', '5', '60.0', '0.0', '40.0', '0.600', '100.0', '60.0']
+    # 60 % right, 0 % sideways, 40 % turned, weight (3 · 1 + 2 · 0) / 5; its ego-frame
+    # heading 0.1 − 0.05 i rad stays within 10° of +x (axis 100 %)
+    assert car[1:] == ['5', '0.0', '100.0', '5', '60.0', '0.0', '40.0', '0.600', '100.0', '60.0']
     # a sequence without its detections file: a clear error, exit 2
     (det_dir / 'tiny.npz').unlink()
     assert tool.main(['--seq-root', str(root), '--detections', str(det_dir)]) == 2

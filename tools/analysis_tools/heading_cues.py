@@ -16,7 +16,8 @@ wrapped into [0, π]; *weight*: ``1 − |Δyaw| / π`` (the evaluator's ``headin
 factor APH gives a true positive (a heading at random averages 0.5). These are our
 inspection numbers, not a metric of the evaluator. A mirror flip of the training data
 (``RandomFlip3D`` about one axis) turns "ego on the left" into "ego on the right"; a rotation
-keeps it.
+keeps it. *axis10°*: the share of GT headings within 10° of an axis of the ego frame (how
+aligned the world's traffic is with the ego, which a voxel grid finds easier).
 """
 import argparse
 import os
@@ -54,6 +55,12 @@ def nearest_matches(det_boxes: np.ndarray, gt_boxes: np.ndarray, max_dist: float
     return np.where(d[np.arange(len(gt_boxes)), j] <= max_dist, j, -1).astype(np.int64)
 
 
+def near_axis(yaw: np.ndarray, tol: float = np.pi / 18) -> np.ndarray:
+    """``(N,)`` bool: ``yaw`` (radians, ego frame) lies within ``tol`` (default 10°) of one
+    of the ego's axes ±x, ±y (uniform headings: ``4 · 2 · tol / 2π``, 22.2 % at 10°)."""
+    return np.abs(wrap_yaw(4 * np.asarray(yaw, np.float64)) / 4) < tol
+
+
 def _pct(mask: np.ndarray) -> float:
     """Share of True in ``mask``, %; NaN when empty."""
     return 100.0 * float(mask.mean()) if len(mask) else float('nan')
@@ -65,7 +72,8 @@ def _forward(yaw: np.ndarray) -> np.ndarray:
 
 
 class HeadingRow(NamedTuple):
-    """One class: GT boxes counted, % with the ego on their left, and over the matched GT
+    """One class: GT boxes counted, % with the ego on their left, % heading within 10° of an
+    ego axis (``near_axis``), and over the matched GT
     boxes: count, % within 22.5° / about 90° (67.5–112.5°) / about π (> 157.5°), the mean
     APH weight, and the % of GT and of matched detections pointing within 45° of the ego's
     forward axis (+x)."""
@@ -73,6 +81,7 @@ class HeadingRow(NamedTuple):
     name: str
     gt: int
     ego_left_pct: float
+    axis_pct: float
     matched: int
     right_pct: float
     side_pct: float
@@ -91,7 +100,8 @@ def heading_rows(gt: Dict[int, List[np.ndarray]], pairs: Dict[int, List[np.ndarr
         g = np.concatenate(gt.get(c, [np.zeros((0, 7))]))
         p = np.concatenate(pairs.get(c, [np.zeros((0, 2))]))
         e = heading_error(p[:, 1], p[:, 0])
-        rows.append(HeadingRow(name, len(g), _pct(ego_on_left(g)), len(p),
+        rows.append(HeadingRow(name, len(g), _pct(ego_on_left(g)),
+                               _pct(near_axis(g[:, 6])), len(p),
                                _pct(e < np.pi / 8), _pct(np.abs(e - np.pi / 2) < np.pi / 8),
                                _pct(e > 7 * np.pi / 8),
                                float(heading_weight(p[:, 1], p[:, 0]).mean()) if len(p)
@@ -153,11 +163,11 @@ def main(argv=None) -> int:
              if args.detections else '')
     print(f'{args.seq_root}, every {args.frame_interval}. frame, GT boxes with ≥ '
           f'{args.min_points} points{where}')
-    head = ('class', 'GT', 'ego left%') + (('matched', '<22.5°%', '~90°%', '~180°%', 'weight',
-                                            'GT fwd%', 'det fwd%') if args.detections else ())
+    matched = ('matched', '<22.5°%', '~90°%', '~180°%', 'weight', 'GT fwd%', 'det fwd%')
+    head = ('class', 'GT', 'ego left%', 'axis10°%') + (matched if args.detections else ())
     print(''.join(f'{h:>10}' if i else f'{h:<12}' for i, h in enumerate(head)))
     for r in heading_rows(gt, pairs, classes):
-        vals = [f'{r.gt:>10d}', f'{r.ego_left_pct:>10.1f}']
+        vals = [f'{r.gt:>10d}', f'{r.ego_left_pct:>10.1f}', f'{r.axis_pct:>10.1f}']
         if args.detections:
             vals += [f'{r.matched:>10d}', f'{r.right_pct:>10.1f}', f'{r.side_pct:>10.1f}',
                      f'{r.turned_pct:>10.1f}', f'{r.weight:>10.3f}', f'{r.gt_forward_pct:>10.1f}',

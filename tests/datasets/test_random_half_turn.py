@@ -11,6 +11,8 @@ from mmdet3d.structures.points import LiDARPoints
 
 import ctrl_plugin  # noqa: F401  (registers the transform)
 
+from ..conftest import load_tool
+
 
 def _sample():
     points = LiDARPoints(torch.tensor([[1.0, 2.0, 0.5, 0.3], [-4.0, 0.5, -1.0, 0.9]]),
@@ -18,13 +20,6 @@ def _sample():
     boxes = LiDARInstance3DBoxes(torch.tensor([[10.0, -3.0, -1.5, 4.5, 1.9, 1.6, 0.2],
                                                [-5.0, 6.0, -1.0, 0.8, 0.7, 1.8, -2.5]]))
     return dict(points=points, gt_bboxes_3d=boxes)
-
-
-def _ego_on_left(boxes: np.ndarray) -> np.ndarray:
-    """Whether the ego (origin) lies to the left of each box's heading."""
-    fwd = np.stack([np.cos(boxes[:, 6]), np.sin(boxes[:, 6])], 1)
-    to_ego = -boxes[:, :2]
-    return fwd[:, 0] * to_ego[:, 1] - fwd[:, 1] * to_ego[:, 0] > 0
 
 
 def test_turned_sample_golden():
@@ -41,14 +36,15 @@ def test_turned_sample_golden():
 
 
 def test_handedness_kept_mirror_inverts():
+    ego_on_left = load_tool('heading_cues', 'tools').ego_on_left
     before = _sample()['gt_bboxes_3d'].tensor.numpy()
     turned = TRANSFORMS.build(dict(type='RandomHalfTurn', prob=1.0))(_sample())
     after = turned['gt_bboxes_3d'].tensor.numpy()
-    np.testing.assert_array_equal(_ego_on_left(after), _ego_on_left(before))
+    np.testing.assert_array_equal(ego_on_left(after), ego_on_left(before))
     mirrored = before.copy()
     mirrored[:, 1] *= -1
     mirrored[:, 6] *= -1
-    np.testing.assert_array_equal(_ego_on_left(mirrored), ~_ego_on_left(before))
+    np.testing.assert_array_equal(ego_on_left(mirrored), ~ego_on_left(before))
 
 
 def test_prob_zero_is_identity_and_draws_nothing():

@@ -58,7 +58,7 @@ def nearest_matches(det_boxes: np.ndarray, gt_boxes: np.ndarray, max_dist: float
 def near_axis(yaw: np.ndarray, tol: float = np.pi / 18) -> np.ndarray:
     """``(N,)`` bool: ``yaw`` (radians, ego frame) lies within ``tol`` (default 10°) of one
     of the ego's axes ±x, ±y (uniform headings: ``4 · 2 · tol / 2π``, 22.2 % at 10°)."""
-    return np.abs(wrap_yaw(4 * np.asarray(yaw, np.float64)) / 4) < tol
+    return np.abs(wrap_yaw(np.asarray(yaw, np.float64), period=np.pi / 2)) < tol
 
 
 def _pct(mask: np.ndarray) -> float:

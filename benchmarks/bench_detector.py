@@ -18,6 +18,14 @@ summary of L2 AP / APH and Car APH/AP. ``--targets``: exits 1 unless the first m
 the base-detector targets (``TARGETS``: L2 APH per class and Car APH/AP, the heading check).
 ``--json`` writes every row's summary (for tables and learning curves).
 
+Summary of earlier ``--json`` files (one row per model row; ``LABEL=`` renames a file's rows),
+with the targets each row misses and which rows meet each target::
+
+    python benchmarks/bench_detector.py summary "seed 0=work_dirs/fsd/e3_seed0_test.json" \
+        "seed 1=work_dirs/fsd/e3_seed1_test.json" [--targets]
+
+``--targets``: exits 1 unless some row meets every target.
+
 Speed::
 
     python benchmarks/bench_detector.py speed configs/fsd/fsd_synthetic_9f.py CKPT \
@@ -191,6 +199,61 @@ def missed_targets(row: dict) -> list:
     return missed
 
 
+TARGET_NAMES = tuple(f'{c} APH' for c in TARGETS) + ('Car APH/AP',)
+
+
+def targets_met(row: dict) -> dict:
+    """``TARGET_NAMES`` → whether ``row`` meets it (a NaN value: not met)."""
+    met = {f'{c} APH': bool(row[f'{c}/APH'] >= 100 * t) for c, t in TARGETS.items()}
+    met['Car APH/AP'] = bool(row['Car/APH_over_AP'] >= CAR_APH_OVER_AP)
+    return met
+
+
+def read_summaries(specs) -> list:
+    """The rows of ``--json`` files given as ``[LABEL=]PATH``: a label names the file's row
+    (``LABEL: name`` where the file holds several); each row gains ``split`` (the basename of
+    the file's ``seq_root``). Unreadable files and rows without the summary keys raise
+    ``ValueError`` naming the file."""
+    import json
+    out = []
+    for spec in specs:
+        label, path = spec.split('=', 1) if '=' in spec else (None, spec)
+        try:
+            with open(path) as f:
+                data = json.load(f)
+            rows, split = data['rows'], os.path.basename(os.path.normpath(data['seq_root']))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ValueError(f'{path}: not a bench_detector --json file ({e})') from e
+        for r in rows:
+            missing = [k for k in ('name', 'Car/APH_over_AP', 'seconds_per_frame') +
+                       tuple(f'{c}/{m}' for c in CLASSES for m in ('AP', 'APH')) if k not in r]
+            if missing:
+                raise ValueError(f'{path}: row {r.get("name")!r} lacks {", ".join(missing)}')
+            name = r['name'] if label is None else (
+                label if len(rows) == 1 else f'{label}: {r["name"]}')
+            out.append(dict(r, name=name, split=split))
+    return out
+
+
+def summarize(args) -> int:
+    """The summary of ``--json`` files (see the module docstring)."""
+    rows = read_summaries(args.files)
+    table = summary_table(rows).split('\n')
+    table[0] += ' split | targets missed |'
+    table[1] += '---|---|'
+    for k, r in enumerate(rows):
+        missed = [t for t, ok in targets_met(r).items() if not ok]
+        table[k + 2] += f' {r["split"]} | {", ".join(missed) or "none"} |'
+    print('\n'.join(table))
+    print()
+    meets_all = [r['name'] for r in rows if all(targets_met(r).values())]
+    for t in TARGET_NAMES:
+        names = [r['name'] for r in rows if targets_met(r)[t]]
+        print(f'{t}: met by {", ".join(names) if names else "none"}')
+    print(f'every target: met by {", ".join(meets_all) if meets_all else "none"}')
+    return 1 if args.targets and not meets_all else 0
+
+
 def speed(args) -> int:
     """The speed / size / memory lines (see the module docstring); 1 if the target is missed."""
     import torch
@@ -266,6 +329,10 @@ def main(argv=None) -> int:
     q.add_argument('--targets', action='store_true',
                    help='exit 1 unless the first model meets TARGETS and CAR_APH_OVER_AP')
     q.add_argument('--out', help='write each model\'s detections here (one folder each)')
+    m = sub.add_parser('summary')
+    m.add_argument('files', nargs='+', help='[LABEL=]JSON written by quality --json')
+    m.add_argument('--targets', action='store_true',
+                   help='exit 1 unless some row meets every target')
     s = sub.add_parser('speed')
     s.add_argument('config')
     s.add_argument('checkpoint')
@@ -275,7 +342,7 @@ def main(argv=None) -> int:
     s.add_argument('--threads', type=int, default=2)
     s.add_argument('--train-iters', type=int, default=0)
     args = parser.parse_args(argv)
-    return quality(args) if args.cmd == 'quality' else speed(args)
+    return dict(quality=quality, summary=summarize, speed=speed)[args.cmd](args)
 
 
 if __name__ == '__main__':

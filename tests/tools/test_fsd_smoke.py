@@ -71,6 +71,8 @@ def check_benchmark(root, ckpt, tmp_path):
                              '--frame-interval', '2', '--targets'])
         rc = bench.main(['speed', FSD_SMOKE, str(ckpt), '--seq-root', str(root),
                          '--frames', '2', '--threads', '1'])
+        # what quality --json wrote, read back by summary
+        assert bench.main(['summary', f'smoke={tmp_path / "rows.json"}', '--targets']) == 1
     text = buf.getvalue()
     assert 'on 1 frame in 2 of' in text and '(3 frames' in text and '| L2 % |' in text
     rows = json.loads((tmp_path / 'rows.json').read_text())['rows']
@@ -84,6 +86,7 @@ def check_benchmark(root, ckpt, tmp_path):
     assert missed == 1 and 'targets for fsd_smoke (' in text
     assert 'MISSED: Car L2 APH 0.00 < 50' in text and 'Pedestrian L2 APH nan < 35' in text
     assert rc in (0, 1) and 'parameters' in text and 'peak resident memory' in text
+    assert '| smoke: FSD (' in text and 'every target: met by none' in text
 
 
 def check_autolabel_chain(root, ckpt, tmp_path):

@@ -249,8 +249,8 @@ def summarize(args) -> int:
     meets_all = [r['name'] for r in rows if all(targets_met(r).values())]
     for t in TARGET_NAMES:
         names = [r['name'] for r in rows if targets_met(r)[t]]
-        print(f'{t}: met by {", ".join(names) if names else "none"}')
-    print(f'every target: met by {", ".join(meets_all) if meets_all else "none"}')
+        print(f'{t}: met by {"; ".join(names) if names else "none"}')
+    print(f'every target: met by {"; ".join(meets_all) if meets_all else "none"}')
     return 1 if args.targets and not meets_all else 0
 
 

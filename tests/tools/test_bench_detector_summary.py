@@ -37,10 +37,10 @@ def test_summary_table_targets_and_exit_code(tmp_path, capsys):
     assert lines[3] == ('| m1 | 60.00 | 55.00 | 70.00 | 35.00 | 40.00 | 25.00 | 0.92 |  '
                         '| val | none |')
     assert lines[4].endswith('| val | Cyclist APH |')
-    assert 'Car APH: met by m1, m2' in out
-    assert 'Pedestrian APH: met by seed 0, m1, m2' in out
-    assert 'Cyclist APH: met by seed 0, m1\n' in out
-    assert 'Car APH/AP: met by m1, m2' in out
+    assert 'Car APH: met by m1; m2' in out
+    assert 'Pedestrian APH: met by seed 0; m1; m2' in out
+    assert 'Cyclist APH: met by seed 0; m1\n' in out
+    assert 'Car APH/AP: met by m1; m2' in out
     assert 'every target: met by m1' in out
     # a label on a file of several rows prefixes each row's name
     assert bench.main(['summary', f'run={b}']) == 0

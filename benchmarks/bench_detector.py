@@ -189,24 +189,26 @@ def summary_table(rows) -> str:
     return '\n'.join(out)
 
 
-def missed_targets(row: dict) -> list:
-    """The base-detector targets ``row`` misses (empty: all met); a class without a value (no
-    GT in the frames scored: NaN) counts as missed, since nothing shows it met."""
-    missed = [f'{c} L2 APH {row[f"{c}/APH"]:.2f} < {100 * t:.0f}'
-              for c, t in TARGETS.items() if not row[f'{c}/APH'] >= 100 * t]
-    if not row['Car/APH_over_AP'] >= CAR_APH_OVER_AP:
-        missed.append(f'Car APH/AP {row["Car/APH_over_AP"]:.2f} < {CAR_APH_OVER_AP}')
-    return missed
-
-
 TARGET_NAMES = tuple(f'{c} APH' for c in TARGETS) + ('Car APH/AP',)
 
 
 def targets_met(row: dict) -> dict:
-    """``TARGET_NAMES`` → whether ``row`` meets it (a NaN value: not met)."""
+    """``TARGET_NAMES`` → whether ``row`` meets it; a class without a value (no GT in the
+    frames scored: NaN) does not, since nothing shows it met."""
     met = {f'{c} APH': bool(row[f'{c}/APH'] >= 100 * t) for c, t in TARGETS.items()}
     met['Car APH/AP'] = bool(row['Car/APH_over_AP'] >= CAR_APH_OVER_AP)
     return met
+
+
+def missed_targets(row: dict) -> list:
+    """The base-detector targets ``row`` misses (:func:`targets_met`), with the values; empty:
+    all met."""
+    met = targets_met(row)
+    missed = [f'{c} L2 APH {row[f"{c}/APH"]:.2f} < {100 * t:.0f}'
+              for c, t in TARGETS.items() if not met[f'{c} APH']]
+    if not met['Car APH/AP']:
+        missed.append(f'Car APH/AP {row["Car/APH_over_AP"]:.2f} < {CAR_APH_OVER_AP}')
+    return missed
 
 
 def read_summaries(specs) -> list:

@@ -176,16 +176,19 @@ def summary(name: str, flat: dict, seconds, frames: int) -> dict:
     return row
 
 
-def summary_table(rows) -> str:
-    """The summary rows as a markdown table."""
+def summary_table(rows, extra: dict = None) -> str:
+    """The summary rows as a markdown table; ``extra``: more columns, header → one string
+    per row."""
+    extra = extra or {}
     cols = [f'{c} {m}' for c in CLASSES for m in ('AP', 'APH')]
-    out = ['| L2 % | ' + ' | '.join(cols) + ' | Car APH/AP | s / frame |',
-           '|---|' + '---|' * (len(cols) + 2)]
-    for r in rows:
+    out = ['| L2 % | ' + ' | '.join(cols + ['Car APH/AP', 's / frame', *extra]) + ' |',
+           '|---|' + '---|' * (len(cols) + 2 + len(extra))]
+    for k, r in enumerate(rows):
         vals = [f'{r[f"{c}/{m}"]:.2f}' for c in CLASSES for m in ('AP', 'APH')]
         spf = '' if r['seconds_per_frame'] is None else f'{r["seconds_per_frame"]:.2f}'
+        more = ''.join(f' {v[k]} |' for v in extra.values())
         out.append(f'| {r["name"]} | ' + ' | '.join(vals) +
-                   f' | {r["Car/APH_over_AP"]:.2f} | {spf} |')
+                   f' | {r["Car/APH_over_AP"]:.2f} | {spf} |' + more)
     return '\n'.join(out)
 
 
@@ -240,17 +243,13 @@ def read_summaries(specs) -> list:
 def summarize(args) -> int:
     """The summary of ``--json`` files (see the module docstring)."""
     rows = read_summaries(args.files)
-    table = summary_table(rows).split('\n')
-    table[0] += ' split | targets missed |'
-    table[1] += '---|---|'
-    for k, r in enumerate(rows):
-        missed = [t for t, ok in targets_met(r).items() if not ok]
-        table[k + 2] += f' {r["split"]} | {", ".join(missed) or "none"} |'
-    print('\n'.join(table))
+    met = [targets_met(r) for r in rows]
+    missed = [', '.join(t for t, ok in m.items() if not ok) or 'none' for m in met]
+    print(summary_table(rows, {'split': [r['split'] for r in rows], 'targets missed': missed}))
     print()
-    meets_all = [r['name'] for r in rows if all(targets_met(r).values())]
+    meets_all = [r['name'] for r, m in zip(rows, met) if all(m.values())]
     for t in TARGET_NAMES:
-        names = [r['name'] for r in rows if targets_met(r)[t]]
+        names = [r['name'] for r, m in zip(rows, met) if m[t]]
         print(f'{t}: met by {"; ".join(names) if names else "none"}')
     print(f'every target: met by {"; ".join(meets_all) if meets_all else "none"}')
     return 1 if args.targets and not meets_all else 0

@@ -10,7 +10,9 @@
 # * schedule: 3 epochs of every 2nd bench train frame, 2 frames per step = 1,200 steps
 #   (FSD: 12 epochs of all Waymo frames at 16 per step). Most of the boxes are learned while
 #   the one-cycle rate anneals; at 2 epochs the val curve was still steep for every seed
-#   (docs/results.md, "Base detector: FSD", learning curves).
+#   (docs/results.md, "Base detector: FSD", learning curves). A fourth epoch learns more
+#   (train_cfg.max_epochs=4; docs/results.md, "Four epochs"; about an hour on both cores);
+#   the 3 epochs stay until FSD's chain in the docs, run from 3 epochs, is re-run from 4.
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 data_root = 'data/synthetic/bench/'

@@ -43,6 +43,7 @@ import resource
 import sys
 import tempfile
 import time
+from typing import Optional
 
 SPEED_TARGET_S = 2.0
 CLASSES = ('Car', 'Pedestrian', 'Cyclist')
@@ -176,7 +177,7 @@ def summary(name: str, flat: dict, seconds, frames: int) -> dict:
     return row
 
 
-def summary_table(rows, extra: dict = None) -> str:
+def summary_table(rows, extra: Optional[dict] = None) -> str:
     """The summary rows as a markdown table; ``extra``: more columns, header → one string
     per row."""
     extra = extra or {}

@@ -7,12 +7,11 @@
 #   seg head 32, 64; SIR, cluster head and RoI head 64-wide (FSD 128 / 1024 / 128, 512);
 #   3 RoI blocks instead of 6; 128 sampled RoIs per frame instead of 256;
 # * foreground warm-up 200 iterations of top-k, buffer over 300 (FSD 4000 / 8000);
-# * schedule: 3 epochs of every 2nd bench train frame, 2 frames per step = 1,200 steps
+# * schedule: 4 epochs of every 2nd bench train frame, 2 frames per step = 1,600 steps
 #   (FSD: 12 epochs of all Waymo frames at 16 per step). Most of the boxes are learned while
-#   the one-cycle rate anneals; at 2 epochs the val curve was still steep for every seed
-#   (docs/results.md, "Base detector: FSD", learning curves). A fourth epoch learns more
-#   (train_cfg.max_epochs=4; docs/results.md, "Four epochs"; about an hour on both cores);
-#   the 3 epochs stay until FSD's chain in the docs, run from 3 epochs, is re-run from 4.
+#   the one-cycle rate anneals; at 2 epochs the val curve was still steep for every seed, and
+#   the fourth epoch lifted every class's APH for both seeds tried over three (docs/results.md,
+#   "Base detector: FSD", learning curves and "Four epochs"). About an hour on both cores.
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
 data_root = 'data/synthetic/bench/'
@@ -22,7 +21,7 @@ load_dim = 5
 use_dim = 4                            # x, y, z, intensity
 point_channels = use_dim + 1           # + time
 voxel_size = [0.4, 0.4, 0.3]
-max_epochs = 3
+max_epochs = 4
 frame_interval = 2                     # every 2nd training frame per epoch
 lr = 3e-3
 
@@ -88,6 +87,6 @@ optim_wrapper = dict(optimizer=dict(lr=lr))
 # A fixed seed, so that a training repeats its data order and initial weights (without one
 # mmengine draws a new seed per run); on one CPU thread the whole training repeats bitwise,
 # on two, runs drift apart from the first steps (measured). At this schedule the seed
-# matters more than any other setting (docs/results.md, "Base detector: FSD"); 1 is the seed
-# val chose among those tried. Another: --cfg-options randomness.seed=N.
-randomness = dict(seed=1)
+# matters more than any other setting (docs/results.md, "Base detector: FSD"); 0 is the seed
+# val chose among those tried at 4 epochs. Another: --cfg-options randomness.seed=N.
+randomness = dict(seed=0)

@@ -1,11 +1,11 @@
 # Auto-labelling from FSD (the paper's base detector) instead of the simulated detector:
 # `DETECTOR=fsd bash tools/run_main.sh`. The FSD is configs/fsd/fsd_synthetic_9f.py with the
 # key frame only (neighbour_offsets=[]), the variant val chose at the 800-step CPU schedule,
-# trained for that config's 1,200 steps (docs/results.md, "Base detector: FSD"); drop
+# trained for that config's 1,600 steps (docs/results.md, "Base detector: FSD"); drop
 # `cfg_options` for the offline 9-frame input. With `--train-root data/synthetic/bench/train`
 # every model below that does not exist is trained first, in order: FSD, then (after FSD has
 # detected every train frame) the rescorer and the refiner on FSD's tracks of the train split.
-# Proposals, refiner and post-processing as configs/autolabel/autolabel_synthetic.py:
+# Proposals and refiner as configs/autolabel/autolabel_synthetic.py:
 _base_ = ['../_base_/autolabel.py']
 
 models = 'work_dirs/main/models_fsd'
@@ -23,5 +23,9 @@ proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
                checkpoint=f'{models}/refiner.pth', tta=True)
 # Track TTA on, empty-box removal on, automatic TCO off, as configs/autolabel/
-# autolabel_synthetic.py. The base's list (configs/_base_/autolabel.py) turns TCO back on.
-postprocess = [dict(type='EmptyBoxRemover', min_points=1)]
+# autolabel_synthetic.py (the base's list, configs/_base_/autolabel.py, turns TCO back on).
+# Then pedestrians and cyclists point the way their tracks travel: FSD on one frame cannot
+# tell their front from their back. Cars keep the refiner's headings, which point the right
+# way far more often (val chose these classes: docs/results.md, "Headings from motion").
+postprocess = [dict(type='EmptyBoxRemover', min_points=1),
+               dict(type='HeadingFromMotion', classes=['Pedestrian', 'Cyclist'])]

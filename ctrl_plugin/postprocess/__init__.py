@@ -1,9 +1,12 @@
-"""Post-processing of tracks: the points-free baselines (temporal smoothing, rescoring), and
-the paper's post-processing (§3.4): empty-box removal, TCO (Track TTA's views are in
-:mod:`ctrl_plugin.geometry.tta_views`, their merge in :mod:`ctrl_plugin.models.tta`)."""
+"""Post-processing of tracks: the points-free baselines (temporal smoothing, rescoring), the
+paper's post-processing (§3.4): empty-box removal, TCO (Track TTA's views are in
+:mod:`ctrl_plugin.geometry.tta_views`, their merge in :mod:`ctrl_plugin.models.tta`), and
+ours: headings pointed the way a track moves."""
 from .box_points import EmptyRemoval, TrackCrops, crop_track_points, remove_empty_boxes
 from .empty_box_remover import EmptyBoxRemover
 from .gt_base_boxes import BaseBox, gt_base_boxes
+from .heading_from_motion import HeadingFromMotion
+from .motion_heading import MotionHeading, orient_by_motion, orient_trackset_by_motion
 from .tco import TCOResult, TCOSettings, chamfer, optimize_track_coherence, register_shapes
 from .temporal_smoothing import smooth_track, smooth_trackset
 from .track_coherence_optimizer import TCOOutput, TrackCoherenceOptimizer
@@ -22,4 +25,5 @@ __all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'Cros
            'track_labels', 'observed_gt_iou', 'EmptyRemoval', 'TrackCrops',
            'crop_track_points', 'remove_empty_boxes', 'EmptyBoxRemover', 'BaseBox',
            'gt_base_boxes', 'TCOResult', 'TCOSettings', 'chamfer', 'optimize_track_coherence',
-           'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer']
+           'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer', 'HeadingFromMotion',
+           'MotionHeading', 'orient_by_motion', 'orient_trackset_by_motion']

@@ -56,6 +56,11 @@ def test_missing_models_are_trained_then_used(tiny_root, tmp_path):  # noqa: F81
     for n in names:
         assert len(TrackSet.load(out / 'final' / f'{n}.npz')) > 0
     assert 'tracks smoothed (baseline)' in res.quality and 'ΔL2 APH' in res.quality
+    # and the proposals through the labels' post-processing: the final labels without refiner
+    assert 'proposals post-processed (baseline)' in res.quality
+    car = [line[12:] for line in res.quality.splitlines() if line.startswith('Car ')]
+    at = next(i for i, line in enumerate(car) if line.startswith('proposals post-processed'))
+    assert car[at - 1].split('  ')[0] == 'proposals'
     assert 'train refiner' in (out / 'report.md').read_text()
     # a second run finds every model: nothing is trained again, the files are unchanged
     before = (models / 'refiner.pth').read_bytes()

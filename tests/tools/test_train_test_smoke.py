@@ -42,7 +42,8 @@ def test_train_checkpoint_test_metrics(tiny_track_db, tmp_path):
 def check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work):
     """tools/test.py --tta (TrackTTAModel over the double flip) and
     tools/stage_tools/postprocess.py on
-    its output (the config's steps; then TCO with GT base boxes, resumable)."""
+    its output (the config's steps; then TCO with GT base boxes, resumable; then headings
+    from motion)."""
     import json
     tta_opts = [o for o in opts if not o.startswith('test_evaluator.out_dir')]
     metrics = load_tool('test').main([config, str(ckpt), '--work-dir', str(work), '--tta',
@@ -68,6 +69,13 @@ def check_tta_and_postprocess(config, ckpt, opts, seq_root, tmp_path, work):
     assert json.loads((tmp_path / 'post2.json').read_text())['sequences'] == 0
     assert post.main([str(tmp_path / 'tta'), '--seq-root', str(seq_root), '--out',
                       str(tmp_path / 'gt'), '--steps', 'tco', '--gt-base']) == 0
+    # headings from motion by its short name, after empty-box removal
+    assert post.main([str(tmp_path / 'tta'), '--seq-root', str(seq_root), '--out',
+                      str(tmp_path / 'motion'), '--steps', 'empty,motion', '--json',
+                      str(tmp_path / 'motion.json')]) == 0
+    stats = json.loads((tmp_path / 'motion.json').read_text())
+    assert [s['type'] for s in stats['steps']] == ['EmptyBoxRemover', 'HeadingFromMotion']
+    assert 'heading_from_motion' in TrackSet.load(tmp_path / 'motion' / 'tiny.npz').metainfo
 
 
 def check_benchmark_and_stage_table(config, ckpt, manifest, seq_root, tmp_path):

@@ -1,4 +1,5 @@
-"""Post-process refined tracks: empty-box removal and/or TCO, TrackSets in → TrackSets out.
+"""Post-process refined tracks: empty-box removal, TCO and/or headings from motion,
+TrackSets in → TrackSets out.
 
 Examples::
 
@@ -10,9 +11,10 @@ Examples::
     python tools/stage_tools/postprocess.py IN --seq-root SEQS --out OUT --steps tco --gt-base
 
 Steps are TASK_UTILS configs run in order on each sequence (``EmptyBoxRemover``,
-``TrackCoherenceOptimizer``). ``--config`` takes the list ``postprocess`` of an mmdet3d
-config; ``--steps`` picks steps by short name (``empty``, ``tco``): the config's step of that
-type with ``--config``, else the step's default settings.
+``TrackCoherenceOptimizer``, ``HeadingFromMotion``). ``--config`` takes the list
+``postprocess`` of an mmdet3d config; ``--steps`` picks steps by short name (``empty``,
+``tco``, ``motion``): the config's step of that type with ``--config``, else the step's
+default settings.
 The auto-labeller's keyed resume: an output made with the same steps and ``--gt-base`` from
 the same input file and sequence is kept, one made otherwise is redone and named
 (``--overwrite`` redoes all). One worker process per sequence (``--workers``),
@@ -29,7 +31,8 @@ from collections import defaultdict
 from ctrl_plugin.utils.cli import positive_int
 
 SHORT = {'empty': dict(type='EmptyBoxRemover', min_points=1),
-         'tco': dict(type='TrackCoherenceOptimizer')}
+         'tco': dict(type='TrackCoherenceOptimizer'),
+         'motion': dict(type='HeadingFromMotion')}
 
 
 def parse_args(argv=None) -> argparse.Namespace:

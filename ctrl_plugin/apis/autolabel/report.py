@@ -8,8 +8,10 @@ post-processing (tracks coloured by id; GT solid when present; ego frame, metres
 stacked shapes of a few of its longest vehicle tracks (box coordinates). When every frame has
 GT, the all-stages table (L2 3D APH, T-FN, H-TP, MOTA per class; our evaluator, the official
 Waymo semantics) is added, with the points-free baselines the proposals combine (tracks
-smoothed, tracks rescored) when they combine both; ``result.quality`` and ``quality.txt`` keep it as
-a text table (all metrics, :func:`~ctrl_plugin.evaluation.functional.stage_table`).
+smoothed, tracks rescored) when they combine both, and (with a refiner) the proposals
+through the same post-processing as the labels: the final labels' baseline without the
+refiner. ``result.quality`` and ``quality.txt`` keep it as a text table (all metrics,
+:func:`~ctrl_plugin.evaluation.functional.stage_table`).
 """
 import base64
 import html
@@ -45,9 +47,13 @@ def _baselines(proposals: ProposalSettings) -> list:
                 ts, ProposalSettings(rescorer=proposals.rescorer)))]
 
 
-def _quality_table(seqs: List[Sequence], layout: RunLayout, proposals) -> tuple:
-    """All stages scored against the GT (the sequences must carry GT in every frame), and
-    the points-free baselines the proposals combine (:func:`_baselines`) after the tracks."""
+def _quality_table(seqs: List[Sequence], layout: RunLayout, proposals,
+                   postprocess: tuple = ()) -> tuple:
+    """All stages scored against the GT (the sequences must carry GT in every frame), the
+    points-free baselines the proposals combine (:func:`_baselines`) after the tracks, and,
+    when there are ``postprocess`` steps, the proposals through those same steps after the
+    proposals (the baseline of the final labels without the refiner; TCO, when configured,
+    runs again for it)."""
     from ...evaluation.functional import (
         detections_eval_set,
         evaluate_all,
@@ -75,6 +81,12 @@ def _quality_table(seqs: List[Sequence], layout: RunLayout, proposals) -> tuple:
             for name, fn in _baselines(proposals):
                 base = trackset_eval_set(seqs, [fn(ts) for ts in sets])
                 reports.append((name, evaluate_all(gt, base, with_mot=True), base))
+        if folder == 'proposals' and postprocess:
+            from .stages import postprocess as run_steps
+            base = trackset_eval_set(seqs, [run_steps(seq, ts, list(postprocess))
+                                            for seq, ts in zip(seqs, sets)])
+            reports.append(('proposals post-processed (baseline)',
+                            evaluate_all(gt, base, with_mot=True), base))
     for c in DEFAULT_CLASSES:
         for title, rep, _ in reports:
             ins = rep.inspection.get(c)
@@ -182,7 +194,8 @@ def write_report(labeler, seqs: List[Sequence], layout: RunLayout, result) -> st
         blocks += [('h2', 'Failed sequences (skipped)'),
                    ('table', ['sequence', 'error'], [[k, v] for k, v in result.errors.items()])]
     if seqs and all(f.gt is not None for q in seqs for f in q.frames):
-        head, rows, result.quality = _quality_table(seqs, layout, s.proposals)
+        head, rows, result.quality = _quality_table(
+            seqs, layout, s.proposals, s.postprocess if ref is not None else ())
         with open(layout.quality, 'w') as fh:
             fh.write(result.quality + '\n')
         blocks += [('h2', 'Quality against the GT (LEVEL_2)'), ('table', head, rows)]

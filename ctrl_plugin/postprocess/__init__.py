@@ -6,7 +6,12 @@ from .box_points import EmptyRemoval, TrackCrops, crop_track_points, remove_empt
 from .empty_box_remover import EmptyBoxRemover
 from .gt_base_boxes import BaseBox, gt_base_boxes
 from .heading_from_motion import HeadingFromMotion
-from .motion_heading import MotionHeading, orient_by_motion, orient_trackset_by_motion
+from .motion_heading import (
+    MotionHeading,
+    check_motion_settings,
+    orient_by_motion,
+    orient_trackset_by_motion,
+)
 from .tco import TCOResult, TCOSettings, chamfer, optimize_track_coherence, register_shapes
 from .temporal_smoothing import smooth_track, smooth_trackset
 from .track_coherence_optimizer import TCOOutput, TrackCoherenceOptimizer
@@ -26,4 +31,5 @@ __all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'Cros
            'crop_track_points', 'remove_empty_boxes', 'EmptyBoxRemover', 'BaseBox',
            'gt_base_boxes', 'TCOResult', 'TCOSettings', 'chamfer', 'optimize_track_coherence',
            'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer', 'HeadingFromMotion',
-           'MotionHeading', 'orient_by_motion', 'orient_trackset_by_motion']
+           'MotionHeading', 'check_motion_settings', 'orient_by_motion',
+           'orient_trackset_by_motion']

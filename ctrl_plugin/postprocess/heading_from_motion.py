@@ -7,7 +7,7 @@ import numpy as np
 from mmdet3d.registry import TASK_UTILS
 
 from ..structures import DEFAULT_CLASSES, Sequence, TrackSet
-from .motion_heading import orient_trackset_by_motion
+from .motion_heading import check_motion_settings, orient_trackset_by_motion
 
 
 @TASK_UTILS.register_module()
@@ -41,8 +41,8 @@ class HeadingFromMotion:
         self.labels = {list(class_names).index(c) for c in classes}
         self.kwargs = dict(window=float(window), min_speed=float(min_speed),
                            max_angle=float(max_angle), majority=bool(majority))
-        orient_trackset_by_motion(TrackSet('settings-check'), np.zeros(0), self.labels,
-                                  **self.kwargs)
+        check_motion_settings(self.kwargs['window'], self.kwargs['min_speed'],
+                              self.kwargs['max_angle'])
 
     def __call__(self, trackset: TrackSet, sequence: Sequence, **kwargs) -> TrackSet:
         """The TrackSet with its boxes pointed; ``sequence`` gives the frame times."""

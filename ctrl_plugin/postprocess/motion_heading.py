@@ -38,7 +38,9 @@ class MotionHeading(NamedTuple):
     decided: np.ndarray   #: ``(F,)`` bool, way set by the box's own travel (step 2)
 
 
-def _check_settings(window: float, min_speed: float, max_angle: float) -> None:
+def check_motion_settings(window: float, min_speed: float, max_angle: float) -> None:
+    """ValueError naming the setting unless ``window`` > 0 s, ``min_speed`` >= 0 m/s and
+    ``max_angle`` in (0, π/2] rad."""
     if not (np.isfinite(window) and window > 0):
         raise ValueError(f'heading from motion: window must be > 0 s, got {window}')
     if not (np.isfinite(min_speed) and min_speed >= 0):
@@ -72,7 +74,7 @@ def orient_by_motion(times: np.ndarray, boxes: np.ndarray, *, window: float = 1.
         majority: tracks with no decided box take the way most of their boxes point.
         scores: ``(F,)`` weights of that vote (default: one per box).
     """
-    _check_settings(window, min_speed, max_angle)
+    check_motion_settings(window, min_speed, max_angle)
     t = np.asarray(times, dtype=np.float64).reshape(-1)
     b = np.array(boxes, dtype=np.float64).reshape(-1, 7)
     if len(t) != len(b):
@@ -122,7 +124,7 @@ def orient_trackset_by_motion(trackset: TrackSet, timestamps: np.ndarray,
     """Every track of ``trackset`` whose label is in ``labels`` (all when None) pointed by
     :func:`orient_by_motion`; ``timestamps`` ``(num_frames,)`` seconds of the sequence's
     frames, indexed by the tracks' ``frame_idx``."""
-    _check_settings(window, min_speed, max_angle)
+    check_motion_settings(window, min_speed, max_angle)
     ts = np.asarray(timestamps, dtype=np.float64).reshape(-1)
     out = []
     for track in trackset:

@@ -27,6 +27,7 @@ from typing import NamedTuple, Optional, Set
 
 import numpy as np
 
+from ..geometry import wrap_yaw
 from ..structures import Track, TrackSet
 
 
@@ -113,7 +114,7 @@ def orient_by_motion(times: np.ndarray, boxes: np.ndarray, *, window: float = 1.
     elif majority and not decided.any():
         flipped = _majority_way(b, w)
         yaw = b[:, 6] + np.where(flipped, math.pi, 0.0)
-    b[:, 6] = (yaw + math.pi) % (2 * math.pi) - math.pi
+    b[:, 6] = wrap_yaw(yaw)
     return MotionHeading(b, flipped, decided)
 
 

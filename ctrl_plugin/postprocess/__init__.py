@@ -8,9 +8,11 @@ from .gt_base_boxes import BaseBox, gt_base_boxes
 from .heading_from_motion import HeadingFromMotion
 from .motion_heading import (
     MotionHeading,
+    WindowTravel,
     check_motion_settings,
     orient_by_motion,
     orient_trackset_by_motion,
+    window_travel,
 )
 from .tco import TCOResult, TCOSettings, chamfer, optimize_track_coherence, register_shapes
 from .temporal_smoothing import smooth_track, smooth_trackset
@@ -32,4 +34,4 @@ __all__ = ['smooth_track', 'smooth_trackset', 'FEATURES', 'TrackRescorer', 'Cros
            'gt_base_boxes', 'TCOResult', 'TCOSettings', 'chamfer', 'optimize_track_coherence',
            'register_shapes', 'TCOOutput', 'TrackCoherenceOptimizer', 'HeadingFromMotion',
            'MotionHeading', 'check_motion_settings', 'orient_by_motion',
-           'orient_trackset_by_motion']
+           'orient_trackset_by_motion', 'WindowTravel', 'window_travel']

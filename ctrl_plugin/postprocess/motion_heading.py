@@ -12,15 +12,21 @@ yaw)``, yaw in rad):
 2. a box is *decided* when it moves (travel speed ≥ ``min_speed`` m/s) and its axis is within
    ``max_angle`` rad of the travel direction (either way): its yaw becomes the one of
    ``yaw`` / ``yaw + π`` that points along the travel (the axis is kept, only the way is set);
+   with ``turn_axis``, a moving box whose axis is instead within ``max_angle`` of the
+   *normal* to the travel is turned by ±π/2 with its length and width swapped (the same
+   footprint, so every IoU is unchanged) and is decided too: for near-square boxes
+   (pedestrians) whose axis the detector could not tell;
 3. every other box of a track with a decided box (standing, or moving across its axis) takes
    the way of its nearest decided box in time: ``yaw + π`` where its yaw points against that
-   box's (set) yaw;
+   box's (set) yaw; with ``turn_axis``, the one of its four equal-footprint forms (quarter
+   turns, length and width swapped at odd ones) nearest that box's yaw;
 4. a track with no decided box (parked, standing) takes, with ``majority`` on, the way most
    of its boxes point (weighted by score; ways compared box to box along the track, so a slow
    turn is followed), and is left as it is otherwise.
 
-Centres, sizes, scores, frames and sources are unchanged. Objects that reverse are pointed
-backwards while they do (rare for the classes this is meant for: pedestrians, cyclists).
+Centres, scores, frames and sources are unchanged, and sizes too unless ``turn_axis``.
+Objects that reverse are pointed backwards while they do (rare for the classes this is meant
+for: pedestrians, cyclists).
 """
 import math
 from typing import NamedTuple, Optional, Set
@@ -37,6 +43,35 @@ class MotionHeading(NamedTuple):
     boxes: np.ndarray     #: ``(F, 7)`` float64, the boxes with the set yaw in ``[-π, π)``
     flipped: np.ndarray   #: ``(F,)`` bool, yaw turned by π
     decided: np.ndarray   #: ``(F,)`` bool, way set by the box's own travel (step 2)
+    turned: np.ndarray    #: ``(F,)`` bool, yaw turned by ±π/2, length and width swapped
+
+
+class WindowTravel(NamedTuple):
+    """Result of :func:`window_travel` for one track (F positions)."""
+
+    travel: np.ndarray   #: ``(F, 2)`` float64 metres, last minus first position of the window
+    span: np.ndarray     #: ``(F,)`` float64 seconds between those two positions
+    speed: np.ndarray    #: ``(F,)`` float64 m/s, ``|travel| / span`` (0 where span is 0)
+
+
+def window_travel(times: np.ndarray, xy: np.ndarray, window: float) -> WindowTravel:
+    """The travel of one track over a centred time window, per position (step 1 of the
+    module docstring).
+
+    Args:
+        times: ``(F,)`` seconds, finite and strictly increasing (not checked here).
+        xy: ``(F, 2)`` positions in one fixed frame (metres; world, not ego).
+        window: seconds; the window shrinks at the track's ends (``span`` says by how much).
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    lo = np.searchsorted(t, t - window / 2, side='left')
+    hi = np.searchsorted(t, t + window / 2, side='right') - 1
+    span = t[hi] - t[lo]
+    travel = p[hi] - p[lo]
+    speed = np.where(span > 0, np.hypot(travel[:, 0], travel[:, 1]) / np.maximum(span, 1e-9),
+                     0.0)
+    return WindowTravel(travel, span, speed)
 
 
 def check_motion_settings(window: float, min_speed: float, max_angle: float) -> None:
@@ -61,7 +96,7 @@ def _majority_way(boxes: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 def orient_by_motion(times: np.ndarray, boxes: np.ndarray, *, window: float = 1.0,
                      min_speed: float = 0.5, max_angle: float = math.pi / 4,
-                     majority: bool = True,
+                     majority: bool = True, turn_axis: bool = False,
                      scores: Optional[np.ndarray] = None) -> MotionHeading:
     """Point the boxes of one track the way it travels (module docstring).
 
@@ -73,6 +108,8 @@ def orient_by_motion(times: np.ndarray, boxes: np.ndarray, *, window: float = 1.
         max_angle: rad between the box axis and the travel direction up to which the travel
             sets the box's way.
         majority: tracks with no decided box take the way most of their boxes point.
+        turn_axis: a moving box across the travel is turned by a quarter and its length and
+            width swapped (module docstring, steps 2 and 3); off: the axis is kept.
         scores: ``(F,)`` weights of that vote (default: one per box).
     """
     check_motion_settings(window, min_speed, max_angle)
@@ -91,37 +128,43 @@ def orient_by_motion(times: np.ndarray, boxes: np.ndarray, *, window: float = 1.
     if len(w) != n or not np.isfinite(w).all():
         raise ValueError(f'heading from motion: scores must be {n} finite weights')
     if n < 2:
-        return MotionHeading(b, flipped, np.zeros(n, bool))
-    lo = np.searchsorted(t, t - window / 2, side='left')
-    hi = np.searchsorted(t, t + window / 2, side='right') - 1
-    span = t[hi] - t[lo]
-    travel = b[hi, :2] - b[lo, :2]
-    speed = np.hypot(travel[:, 0], travel[:, 1]) / np.maximum(span, 1e-9)
+        return MotionHeading(b, flipped, np.zeros(n, bool), np.zeros(n, bool))
+    travel, span, speed = window_travel(t, b[:, :2], window)
     moving = (span >= window / 2 - 1e-9) & (speed >= min_speed)
-    along = np.cos(b[:, 6] - np.arctan2(travel[:, 1], travel[:, 0]))
-    decided = moving & (np.abs(along) >= math.cos(max_angle) - 1e-12)
-    flipped[decided] = along[decided] < 0
-    yaw = b[:, 6] + np.where(flipped, math.pi, 0.0)
+    rel = b[:, 6] - np.arctan2(travel[:, 1], travel[:, 0])   # box yaw − travel direction
+    along, across = np.cos(rel), np.sin(rel)
+    near = math.cos(max_angle) - 1e-12
+    turn = np.zeros(n, np.int64)       # quarter turns: 0, 1 (+π/2), 2 (π), 3 (−π/2)
+    decided = moving & (np.abs(along) >= near)
+    turn[decided] = np.where(along[decided] < 0, 2, 0)
+    if turn_axis:
+        side = moving & ~decided & (np.abs(across) >= near)
+        turn[side] = np.where(across[side] < 0, 1, 3)    # yaw + π/2 is along where sin < 0
+        decided |= side
+    yaw = b[:, 6] + turn * (math.pi / 2)
     if decided.any() and not decided.all():
         ref = np.flatnonzero(decided)
         pos = np.searchsorted(ref, np.arange(n))
         before = ref[np.clip(pos - 1, 0, len(ref) - 1)]
         after = ref[np.clip(pos, 0, len(ref) - 1)]
         nearest = np.where(np.abs(t[before] - t) <= np.abs(t[after] - t), before, after)
-        rest = ~decided & (np.cos(b[:, 6] - yaw[nearest]) < 0)
-        flipped |= rest
-        yaw = np.where(rest, b[:, 6] + math.pi, yaw)
+        d = b[:, 6] - yaw[nearest]                     # own yaw − the decided box's set yaw
+        follow = (np.round(-wrap_yaw(d) / (math.pi / 2)).astype(np.int64) % 4 if turn_axis
+                  else np.where(np.cos(d) < 0, 2, 0))
+        turn = np.where(decided, turn, follow)
     elif majority and not decided.any():
-        flipped = _majority_way(b, w)
-        yaw = b[:, 6] + np.where(flipped, math.pi, 0.0)
-    b[:, 6] = wrap_yaw(yaw)
-    return MotionHeading(b, flipped, decided)
+        turn = np.where(_majority_way(b, w), 2, 0)
+    flipped = turn == 2
+    turned = turn % 2 == 1
+    b[:, 6] = wrap_yaw(b[:, 6] + turn * (math.pi / 2))
+    b[turned, 3:5] = b[turned, 4:2:-1]
+    return MotionHeading(b, flipped, decided, turned)
 
 
 def orient_trackset_by_motion(trackset: TrackSet, timestamps: np.ndarray,
                               labels: Optional[Set[int]] = None, *, window: float = 1.0,
                               min_speed: float = 0.5, max_angle: float = math.pi / 4,
-                              majority: bool = True) -> TrackSet:
+                              majority: bool = True, turn_axis: bool = False) -> TrackSet:
     """Every track of ``trackset`` whose label is in ``labels`` (all when None) pointed by
     :func:`orient_by_motion`; ``timestamps`` ``(num_frames,)`` seconds of the sequence's
     frames, indexed by the tracks' ``frame_idx``."""
@@ -138,10 +181,11 @@ def orient_trackset_by_motion(trackset: TrackSet, timestamps: np.ndarray,
                              f'sequence has {len(ts)} timestamps')
         res = orient_by_motion(ts[track.frame_idx], track.boxes_world, window=window,
                                min_speed=min_speed, max_angle=max_angle, majority=majority,
-                               scores=track.scores)
+                               turn_axis=turn_axis, scores=track.scores)
         out.append(Track(track.track_id, track.label, track.frame_idx, res.boxes, track.scores,
                          track.source))
     return TrackSet(trackset.sequence_name, out, trackset.num_frames,
                     dict(trackset.metainfo, heading_from_motion=dict(
                         window=window, min_speed=min_speed, max_angle=max_angle,
-                        majority=majority, labels=None if labels is None else sorted(labels))))
+                        majority=majority, turn_axis=turn_axis,
+                        labels=None if labels is None else sorted(labels))))

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 from mmdet3d.registry import TASK_UTILS
 
-from ctrl_plugin.postprocess import HeadingFromMotion, orient_by_motion, orient_trackset_by_motion
+from ctrl_plugin.postprocess import (
+    HeadingFromMotion,
+    orient_by_motion,
+    orient_trackset_by_motion,
+    window_travel,
+)
 from ctrl_plugin.structures import Track, TrackSet
 
 
@@ -161,3 +166,46 @@ def test_adapter_bad_settings_are_named():
     ts, times = trackset()
     with pytest.raises(ValueError, match='timestamps'):
         orient_trackset_by_motion(ts, times[:20])
+
+
+def test_window_travel_golden_ends_and_single_position():
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    xy = np.c_[2.0 * t, np.zeros(5)]                    # 2 m/s along x
+    tr = window_travel(t, xy, 1.0)
+    np.testing.assert_allclose(tr.span, [0.5, 1.0, 1.0, 1.0, 0.5])    # shrinks at the ends
+    np.testing.assert_allclose(tr.travel[:, 0], [1.0, 2.0, 2.0, 2.0, 1.0])
+    np.testing.assert_allclose(tr.speed, 2.0)
+    one = window_travel(np.array([3.0]), np.array([[1.0, 2.0]]), 1.0)
+    assert one.span.tolist() == [0.0] and one.speed.tolist() == [0.0]
+
+
+def test_turn_axis_quarter_turns_keep_the_footprint():
+    from ctrl_plugin.geometry import bev_corners
+    t, truth = walker(yaw=2.2)
+    det = truth.copy()
+    q = np.arange(len(t)) % 4                       # every equal-footprint form of the truth
+    det[:, 6] += q * math.pi / 2
+    det[q % 2 == 1, 3:5] = truth[q % 2 == 1, 4:2:-1]
+    det[10:20, :2] = det[10, :2]                    # standing for 1 s in the middle
+    det[20:, :2] -= det[20, :2] - det[10, :2]
+    res = orient_by_motion(t, det, turn_axis=True)
+    np.testing.assert_allclose(np.cos(res.boxes[:, 6] - 2.2), 1.0, atol=1e-9)   # all pointed
+    np.testing.assert_allclose(res.boxes[:, 3:5], truth[:, 3:5])                  # l, w back
+    np.testing.assert_array_equal(res.turned, q % 2 == 1)
+    np.testing.assert_array_equal(res.flipped, q == 2)
+    # the footprint is kept: the same four corners, in another order
+    a, b = bev_corners(res.boxes), bev_corners(det)
+    for i in range(len(t)):
+        assert np.abs(a[i][:, None] - b[i][None]).sum(-1).min(1).max() < 1e-9
+    # without turn_axis the sideways boxes are not used and keep their axis
+    off = orient_by_motion(t, det)
+    assert not off.turned.any()
+    np.testing.assert_allclose(off.boxes[:, 3:5], det[:, 3:5])
+    assert not off.decided[q % 2 == 1].any()
+    # through the adapter (registry), and recorded in the trackset's metainfo
+    step = TASK_UTILS.build(dict(type='HeadingFromMotion', classes=['Pedestrian'],
+                                 turn_axis=True))
+    ts = TrackSet('s', [Track('p', 1, np.arange(len(t)), det, np.ones(len(t)))], len(t))
+    out = orient_trackset_by_motion(ts, t, step.labels, **step.kwargs)
+    np.testing.assert_allclose(out.tracks[0].boxes_world, res.boxes)
+    assert out.metainfo['heading_from_motion']['turn_axis'] is True

@@ -1,10 +1,12 @@
 """tools/analysis_tools/heading_cues.py: the ego-on-the-left rule, heading errors, nearest
-matches, and the table of a written sequence with detections."""
+matches, GT speeds, and the table of a written sequence with detections (split by motion)."""
 import math
 
 import numpy as np
 
-from ..conftest import load_tool
+from ctrl_plugin.sequences import write_sequence
+
+from ..conftest import load_tool, make_frames
 
 
 def test_ego_on_left_golden_and_rotation_invariant():
@@ -69,3 +71,31 @@ def test_table_of_a_sequence_with_detections(tiny_sequence, tmp_path, capsys):
     (det_dir / 'tiny.npz').unlink()
     assert tool.main(['--seq-root', str(root), '--detections', str(det_dir)]) == 2
     assert 'no detections for tiny' in capsys.readouterr().err
+
+
+def test_gt_speeds_world_frame_and_short_tracks():
+    tool = load_tool('heading_cues', 'tools')
+    frames = make_frames(12)          # a car at 10 m/s (world) past an ego moving 2 m/frame
+    speeds = tool.gt_speeds(frames)
+    np.testing.assert_allclose(np.concatenate(speeds), 10.0, atol=1e-9)
+    # a 0.4 s track spans under half the 1 s window: no speed; with a 0.4 s window it has one
+    assert np.isnan(np.concatenate(tool.gt_speeds(frames[:5]))).all()
+    np.testing.assert_allclose(np.concatenate(tool.gt_speeds(frames[:5], window=0.4)), 10.0,
+                               atol=1e-9)
+    assert tool.gt_speeds([frames[0]._replace(gt=None)]) == [None]
+
+
+def test_table_split_moving_and_standing(tmp_path, capsys):
+    tool = load_tool('heading_cues', 'tools')
+    write_sequence(tmp_path / 'seqs', 'tiny', make_frames(12),
+                   dict(source='test', point_columns=['x', 'y', 'z', 'intensity', 't']))
+    root = str(tmp_path / 'seqs')
+    for thr, moving, standing in ((5.0, '12', '0'), (20.0, '0', '12')):
+        assert tool.main(['--seq-root', root, '--moving-speed', str(thr)]) == 0
+        out = capsys.readouterr().out.splitlines()
+        assert f'moving: ≥ {thr} m/s' in out[0]
+        assert next(r for r in out if r.startswith('Car moving')).split()[2] == moving
+        assert next(r for r in out if r.startswith('Car standing')).split()[2] == standing
+    for bad in ('-1', 'nan'):
+        assert tool.main(['--seq-root', root, '--moving-speed', bad]) == 2
+        assert '--moving-speed must be' in capsys.readouterr().err

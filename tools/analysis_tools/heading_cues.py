@@ -17,17 +17,25 @@ factor APH gives a true positive (a heading at random averages 0.5). These are o
 inspection numbers, not a metric of the evaluator. A mirror flip of the training data
 (``RandomFlip3D`` about one axis) turns "ego on the left" into "ego on the right"; a rotation
 keeps it. *axis10°*: the share of GT headings within 10° of an axis of the ego frame (how
-aligned the world's traffic is with the ego, which a voxel grid finds easier).
+aligned the world's traffic is with the ego, which a voxel grid finds easier). With
+``--moving-speed V`` each class is split into GT boxes that move at ≥ V m/s and the rest
+(*standing*): a GT box's speed is its track's BEV travel in the **world** frame over a
+centred 1 s window (:func:`ctrl_plugin.postprocess.window_travel`, as ``HeadingFromMotion``
+measures it); a track seen for under 0.5 s has no speed and counts as standing.
+
+    python tools/analysis_tools/heading_cues.py --seq-root data/synthetic/bench/val \
+        --detections work_dirs/main/fsd/val/final --moving-speed 0.5
 """
 import argparse
 import os
 import sys
-from typing import Dict, List, NamedTuple
+from typing import Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
 from ctrl_plugin.evaluation.functional.detection import heading_weight
 from ctrl_plugin.geometry import wrap_yaw
+from ctrl_plugin.postprocess import window_travel
 from ctrl_plugin.sequences import list_sequences, read_sequence
 
 
@@ -59,6 +67,32 @@ def near_axis(yaw: np.ndarray, tol: float = np.pi / 18) -> np.ndarray:
     """``(N,)`` bool: ``yaw`` (radians, ego frame) lies within ``tol`` (default 10°) of one
     of the ego's axes ±x, ±y (uniform headings: ``4 · 2 · tol / 2π``, 22.2 % at 10°)."""
     return np.abs(wrap_yaw(np.asarray(yaw, np.float64), period=np.pi / 2)) < tol
+
+
+def gt_speeds(frames: Sequence, window: float = 1.0) -> List[Optional[np.ndarray]]:
+    """Per frame of ``frames`` (time-ordered, each with ``timestamp`` s, ``ego2world``
+    ``(4, 4)`` and ``gt`` or None) the ``(N,)`` float64 BEV speed (m/s) of each GT box: the
+    world-frame travel of its track (same ``track_ids``) over a centred ``window`` s; NaN
+    where that window spans under ``window / 2`` (tracks seen that briefly). None for a
+    frame without GT."""
+    obs: Dict[str, list] = {}
+    out: List[Optional[np.ndarray]] = []
+    for i, f in enumerate(frames):
+        if f.gt is None:
+            out.append(None)
+            continue
+        pose = np.asarray(f.ego2world, dtype=np.float64)
+        xy = f.gt.bboxes_3d[:, :3] @ pose[:3, :3].T + pose[:3, 3]
+        out.append(np.full(len(xy), np.nan))
+        for k, tid in enumerate(f.gt.track_ids):
+            obs.setdefault(str(tid), []).append((f.timestamp, xy[k, 0], xy[k, 1], i, k))
+    for rows in obs.values():
+        a = np.array(rows, dtype=np.float64)
+        tr = window_travel(a[:, 0], a[:, 1:3], window)
+        speed = np.where(tr.span >= window / 2 - 1e-9, tr.speed, np.nan)
+        for v, i, k in zip(speed, a[:, 3].astype(int), a[:, 4].astype(int)):
+            out[i][k] = v
+    return out
 
 
 def _pct(mask: np.ndarray) -> float:
@@ -93,8 +127,8 @@ class HeadingRow(NamedTuple):
 
 def heading_rows(gt: Dict[int, List[np.ndarray]], pairs: Dict[int, List[np.ndarray]],
                  classes) -> List[HeadingRow]:
-    """Rows from per-class lists of ``(N, 7)`` GT boxes and of ``(M, 2)`` matched
-    ``(gt_yaw, det_yaw)`` pairs."""
+    """Rows from per-row lists of ``(N, 7)`` GT boxes and of ``(M, 2)`` matched
+    ``(gt_yaw, det_yaw)`` pairs, keyed by the index of the row's name in ``classes``."""
     rows = []
     for c, name in enumerate(classes):
         g = np.concatenate(gt.get(c, [np.zeros((0, 7))]))
@@ -119,9 +153,16 @@ def main(argv=None) -> int:
     parser.add_argument('--min-points', type=int, default=5)
     parser.add_argument('--max-dist', type=float, default=0.5, help='metres')
     parser.add_argument('--score-thr', type=float, default=0.3)
+    parser.add_argument('--moving-speed', type=float,
+                        help='m/s: split each class into GT boxes moving at least this fast '
+                             '(world frame, 1 s window) and the rest')
     args = parser.parse_args(argv)
     if args.frame_interval < 1:
         print('error: --frame-interval must be >= 1', file=sys.stderr)
+        return 2
+    split = args.moving_speed is not None
+    if split and not (np.isfinite(args.moving_speed) and args.moving_speed >= 0):
+        print('error: --moving-speed must be a finite speed >= 0 m/s', file=sys.stderr)
         return 2
     names = list_sequences(args.seq_root)
     if args.detections:
@@ -139,15 +180,21 @@ def main(argv=None) -> int:
         if args.detections:  # each array read once (an NpzFile re-reads a key on every access)
             with np.load(os.path.join(args.detections, n + '.npz')) as f:
                 det = {k: f[k] for k in ('frame_idx', 'label', 'score', 'bbox_3d')}
-        for frame in seq.frames[::args.frame_interval]:
+        speeds = gt_speeds(seq.frames) if split else None
+        for pos in range(0, len(seq.frames), args.frame_interval):
+            frame = seq.frames[pos]
             inst = frame.gt
             if inst is None:
                 continue
             keep = inst.num_lidar_pts >= args.min_points
             boxes, labels = inst.bboxes_3d[keep], inst.labels[keep]
-            for c in np.unique(labels):
-                g = boxes[labels == c]
-                gt.setdefault(int(c), []).append(g)
+            keys = labels                 # a row per class, or per class moving / standing
+            if split:
+                keys = 2 * labels + (~(speeds[pos][keep] >= args.moving_speed)).astype(np.int64)
+            for key in np.unique(keys):
+                c = key // 2 if split else key
+                g = boxes[keys == key]
+                gt.setdefault(int(key), []).append(g)
                 if det is None:
                     continue
                 m = ((det['frame_idx'] == frame.frame_idx) & (det['label'] == c)
@@ -155,24 +202,28 @@ def main(argv=None) -> int:
                 d = det['bbox_3d'][m]
                 j = nearest_matches(d, g, args.max_dist)
                 hit = j >= 0
-                pairs.setdefault(int(c), []).append(np.stack([g[hit, 6], d[j[hit], 6]], 1))
+                pairs.setdefault(int(key), []).append(np.stack([g[hit, 6], d[j[hit], 6]], 1))
     if classes is None:
         print(f'error: {args.seq_root}: no sequences', file=sys.stderr)
         return 2
+    rows = ([f'{n} {w}' for n in classes for w in ('moving', 'standing')] if split
+            else list(classes))
+    width = max(12, max(len(r) for r in rows) + 1)
     where = (f'; detections {args.detections} (score ≥ {args.score_thr}, ≤ {args.max_dist} m)'
              if args.detections else '')
+    moving = f'; moving: ≥ {args.moving_speed} m/s' if split else ''
     print(f'{args.seq_root}, every {args.frame_interval}. frame, GT boxes with ≥ '
-          f'{args.min_points} points{where}')
+          f'{args.min_points} points{where}{moving}')
     matched = ('matched', '<22.5°%', '~90°%', '~180°%', 'weight', 'GT fwd%', 'det fwd%')
     head = ('class', 'GT', 'ego left%', 'axis10°%') + (matched if args.detections else ())
-    print(''.join(f'{h:>10}' if i else f'{h:<12}' for i, h in enumerate(head)))
-    for r in heading_rows(gt, pairs, classes):
+    print(''.join(f'{h:>10}' if i else f'{h:<{width}}' for i, h in enumerate(head)))
+    for r in heading_rows(gt, pairs, rows):
         vals = [f'{r.gt:>10d}', f'{r.ego_left_pct:>10.1f}', f'{r.axis_pct:>10.1f}']
         if args.detections:
             vals += [f'{r.matched:>10d}', f'{r.right_pct:>10.1f}', f'{r.side_pct:>10.1f}',
                      f'{r.turned_pct:>10.1f}', f'{r.weight:>10.3f}', f'{r.gt_forward_pct:>10.1f}',
                      f'{r.det_forward_pct:>10.1f}']
-        print(f'{r.name:<12}' + ''.join(vals))
+        print(f'{r.name:<{width}}' + ''.join(vals))
     return 0
 
 

@@ -99,3 +99,22 @@ def test_table_split_moving_and_standing(tmp_path, capsys):
     for bad in ('-1', 'nan'):
         assert tool.main(['--seq-root', root, '--moving-speed', bad]) == 2
         assert '--moving-speed must be' in capsys.readouterr().err
+
+
+def test_trackset_detections_read_in_the_ego_frame(tiny_sequence, tmp_path, capsys):
+    from ctrl_plugin.geometry import ego_to_world_boxes
+    from ctrl_plugin.structures import Track, TrackSet
+    tool = load_tool('heading_cues', 'tools')
+    root, seq = tiny_sequence
+    world = np.stack([ego_to_world_boxes(f.gt.bboxes_3d, f.ego2world)[0] for f in seq.frames])
+    world[:2, 6] += math.pi                    # two of five turned by π, as above
+    det_dir = tmp_path / 'final'
+    det_dir.mkdir()
+    TrackSet('tiny', [Track('a', 0, np.arange(5), world, np.full(5, 0.9))], 5).save(
+        det_dir / 'tiny.npz')
+    det = tool.load_detections(str(det_dir / 'tiny.npz'), seq)
+    np.testing.assert_allclose(det['bbox_3d'][2:], np.stack([f.gt.bboxes_3d[0]
+                                                             for f in seq.frames])[2:], atol=1e-9)
+    assert tool.main(['--seq-root', str(root), '--detections', str(det_dir)]) == 0
+    car = next(r for r in capsys.readouterr().out.splitlines() if r.startswith('Car')).split()
+    assert car[1:] == ['5', '0.0', '100.0', '5', '60.0', '0.0', '40.0', '0.600', '100.0', '60.0']

@@ -9,7 +9,8 @@ nearest each GT box.
 
 Boxes are mmdet3d LiDAR boxes ``(x, y, z_bottom, l, w, h, yaw)`` in each frame's **ego** frame
 (GT from the sequences, detections from ``<sequence>.npz`` files with ``frame_idx``,
-``bbox_3d``, ``score``, ``label``, as the auto-labeller writes them). GT boxes count with at
+``bbox_3d``, ``score``, ``label``, as the auto-labeller writes them, or TrackSets of any later
+stage, world-frame boxes brought into each frame's ego frame). GT boxes count with at
 least ``--min-points`` LiDAR points. A GT box's detection: the nearest of its class in BEV
 centre distance, within ``--max-dist`` m, score ≥ ``--score-thr``. Heading error: ``|Δyaw|``
 wrapped into [0, π]; *weight*: ``1 − |Δyaw| / π`` (the evaluator's ``heading_weight``), the
@@ -34,9 +35,10 @@ from typing import Dict, List, NamedTuple, Optional, Sequence
 import numpy as np
 
 from ctrl_plugin.evaluation.functional.detection import heading_weight
-from ctrl_plugin.geometry import wrap_yaw
+from ctrl_plugin.geometry import world_to_ego_boxes, wrap_yaw
 from ctrl_plugin.postprocess import window_travel
 from ctrl_plugin.sequences import list_sequences, read_sequence
+from ctrl_plugin.structures import TrackSet
 
 
 def ego_on_left(boxes: np.ndarray) -> np.ndarray:
@@ -95,6 +97,26 @@ def gt_speeds(frames: Sequence, window: float = 1.0) -> List[Optional[np.ndarray
     return out
 
 
+def load_detections(path: str, seq) -> Dict[str, np.ndarray]:
+    """``<sequence>.npz`` of per-frame detections (``frame_idx``, ``label``, ``score``,
+    ``bbox_3d`` in the ego frame) or a TrackSet (``boxes_world``: tracks, refined or final
+    labels), as flat arrays with the boxes in each frame's ego frame (``seq`` gives the
+    poses). Each array is read once (an NpzFile re-reads a key on every access)."""
+    with np.load(path) as f:
+        if 'boxes_world' not in f.files:
+            return {k: f[k] for k in ('frame_idx', 'label', 'score', 'bbox_3d')}
+    ts = TrackSet.load(path)
+    parts = [(i, t.labels, t.scores, world_to_ego_boxes(t.boxes_world, seq.frames[i].ego2world))
+             for i, t in sorted(ts.by_frame().items()) if i < len(seq.frames)]
+    if not parts:
+        return dict(frame_idx=np.zeros(0, np.int64), label=np.zeros(0, np.int64),
+                    score=np.zeros(0), bbox_3d=np.zeros((0, 7)))
+    return dict(frame_idx=np.concatenate([np.full(len(p[1]), p[0]) for p in parts]),
+                label=np.concatenate([p[1] for p in parts]),
+                score=np.concatenate([p[2] for p in parts]),
+                bbox_3d=np.concatenate([p[3] for p in parts]))
+
+
 def _pct(mask: np.ndarray) -> float:
     """Share of True in ``mask``, %; NaN when empty."""
     return 100.0 * float(mask.mean()) if len(mask) else float('nan')
@@ -149,7 +171,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seq-root', required=True, help='directory of sequences (GT)')
     parser.add_argument('--frame-interval', type=int, default=1, help='every n-th frame')
-    parser.add_argument('--detections', help='directory of <sequence>.npz detections')
+    parser.add_argument('--detections', help='directory of <sequence>.npz detections or '
+                                                 'TrackSets (tracks, refined, final labels)')
     parser.add_argument('--min-points', type=int, default=5)
     parser.add_argument('--max-dist', type=float, default=0.5, help='metres')
     parser.add_argument('--score-thr', type=float, default=0.3)
@@ -177,9 +200,8 @@ def main(argv=None) -> int:
         seq = read_sequence(os.path.join(args.seq_root, n))
         classes = classes or seq.metainfo['classes']
         det = None
-        if args.detections:  # each array read once (an NpzFile re-reads a key on every access)
-            with np.load(os.path.join(args.detections, n + '.npz')) as f:
-                det = {k: f[k] for k in ('frame_idx', 'label', 'score', 'bbox_3d')}
+        if args.detections:
+            det = load_detections(os.path.join(args.detections, n + '.npz'), seq)
         speeds = gt_speeds(seq.frames) if split else None
         for pos in range(0, len(seq.frames), args.frame_interval):
             frame = seq.frames[pos]

@@ -27,8 +27,10 @@ refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
 # Then pedestrians and cyclists point the way their tracks travel: FSD on one frame cannot
 # tell their front from their back. Cars keep the refiner's headings, which point the right
 # way far more often (val chose these classes: docs/results.md, "Headings from motion").
-# turn_axis: a moving box lying across its travel is turned a quarter with length and width
-# swapped (same footprint): FSD cannot tell a near-square pedestrian box's axis either.
+# Pedestrians with turn_axis: a moving box lying across its travel is turned a quarter with
+# length and width swapped (same footprint): FSD cannot tell a near-square pedestrian box's
+# axis either. Cyclists without: their boxes are long, so one across its travel has a wrong
+# footprint that a turn would keep while making the box wider than long.
 postprocess = [dict(type='EmptyBoxRemover', min_points=1),
-               dict(type='HeadingFromMotion', classes=['Pedestrian', 'Cyclist'],
-                    turn_axis=True)]
+               dict(type='HeadingFromMotion', classes=['Pedestrian'], turn_axis=True),
+               dict(type='HeadingFromMotion', classes=['Cyclist'])]

@@ -84,10 +84,11 @@ def gt_speeds(frames: Sequence, window: float = 1.0) -> List[Optional[np.ndarray
             out.append(None)
             continue
         pose = np.asarray(f.ego2world, dtype=np.float64)
-        xy = f.gt.bboxes_3d[:, :3] @ pose[:3, :3].T + pose[:3, 3]
-        out.append(np.full(len(xy), np.nan))
+        centres = f.gt.bboxes_3d[:, :3] @ pose[:3, :3].T + pose[:3, 3]     # world frame
+        out.append(np.full(len(centres), np.nan))
         for k, tid in enumerate(f.gt.track_ids):
-            obs.setdefault(str(tid), []).append((f.timestamp, xy[k, 0], xy[k, 1], i, k))
+            obs.setdefault(str(tid), []).append((f.timestamp, centres[k, 0], centres[k, 1],
+                                                 i, k))
     for rows in obs.values():
         a = np.array(rows, dtype=np.float64)
         tr = window_travel(a[:, 0], a[:, 1:3], window)

@@ -2,7 +2,7 @@
 import numpy as np
 
 from ctrl_plugin.tracking import track_sequence
-from tests.conftest import load_tool
+from tests.conftest import REPO, load_tool
 from tests.tracking.test_tracker import frames_with
 
 
@@ -24,3 +24,19 @@ def test_smooth_tracks_keeps_current_outputs_and_redoes_changed_ones(tmp_path, c
                    [np.eye(4)] * 30, sequence_name='seq').save(tmp_path / 'tracks' / 'seq.npz')
     assert tool.main(args + ['--window', '3']) == 0
     assert 'seq: made before from other settings or inputs: redone' in capsys.readouterr().out
+
+
+def test_postprocess_steps_by_short_name_take_every_configured_step_of_the_type():
+    import argparse
+    tool = load_tool('postprocess')
+    # the FSD chain's config: empty-box removal, then one heading step per class
+    cfg = str(REPO / 'configs/autolabel/autolabel_synthetic_fsd.py')
+    steps = tool.load_steps(argparse.Namespace(config=cfg, steps='motion'))
+    assert [(s['type'], s['classes']) for s in steps] == [('HeadingFromMotion', ['Pedestrian']),
+                                                           ('HeadingFromMotion', ['Cyclist'])]
+    assert steps[0]['turn_axis'] is True and 'turn_axis' not in steps[1]
+    both = tool.load_steps(argparse.Namespace(config=cfg, steps='empty,motion'))
+    assert [s['type'] for s in both] == ['EmptyBoxRemover'] + ['HeadingFromMotion'] * 2
+    # without --config: the steps' defaults, one per name
+    assert tool.load_steps(argparse.Namespace(config=None, steps='motion')) == [
+        dict(type='HeadingFromMotion')]

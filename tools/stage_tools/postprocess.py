@@ -13,7 +13,7 @@ Examples::
 Steps are TASK_UTILS configs run in order on each sequence (``EmptyBoxRemover``,
 ``TrackCoherenceOptimizer``, ``HeadingFromMotion``). ``--config`` takes the list
 ``postprocess`` of an mmdet3d config; ``--steps`` picks steps by short name (``empty``,
-``tco``, ``motion``): the config's step of that type with ``--config``, else the step's
+``tco``, ``motion``): the config's steps of that type with ``--config``, else the step's
 default settings.
 The auto-labeller's keyed resume: an output made with the same steps and ``--gt-base`` from
 the same input file and sequence is kept, one made otherwise is redone and named
@@ -43,7 +43,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument('--out', required=True)
     parser.add_argument('--config', help='mmdet3d config with a `postprocess` list of steps')
     parser.add_argument('--steps', help=f'comma-separated short names: {", ".join(SHORT)}; '
-                        'with --config, those of its steps (in this order), else defaults')
+                        'with --config, all of its steps of those types (in this order), '
+                        'else defaults')
     parser.add_argument('--gt-base', action='store_true',
                         help='TCO: one GT box per track from the sequence GT (semi-automatic)')
     parser.add_argument('--workers', type=positive_int, default=min(2, os.cpu_count() or 1))
@@ -77,7 +78,7 @@ def load_steps(args) -> list:
         if not match:
             raise SystemExit(f'--steps {n}: --config {args.config} has no '
                              f'{SHORT[n]["type"]} step')
-        out.append(match[0])
+        out.extend(match)          # every step of that type, in the config's order
     return out
 
 

@@ -35,7 +35,7 @@ from typing import Dict, List, NamedTuple, Optional, Sequence
 import numpy as np
 
 from ctrl_plugin.evaluation.functional.detection import heading_weight
-from ctrl_plugin.geometry import world_to_ego_boxes, wrap_yaw
+from ctrl_plugin.geometry import transform_points, world_to_ego_boxes, wrap_yaw
 from ctrl_plugin.postprocess import window_travel
 from ctrl_plugin.sequences import list_sequences, read_sequence
 from ctrl_plugin.structures import TrackSet
@@ -83,8 +83,7 @@ def gt_speeds(frames: Sequence, window: float = 1.0) -> List[Optional[np.ndarray
         if f.gt is None:
             out.append(None)
             continue
-        pose = np.asarray(f.ego2world, dtype=np.float64)
-        centres = f.gt.bboxes_3d[:, :3] @ pose[:3, :3].T + pose[:3, 3]     # world frame
+        centres = transform_points(f.gt.bboxes_3d[:, :3], f.ego2world)     # world frame
         out.append(np.full(len(centres), np.nan))
         for k, tid in enumerate(f.gt.track_ids):
             obs.setdefault(str(tid), []).append((f.timestamp, centres[k, 0], centres[k, 1],

@@ -167,7 +167,9 @@ def orient_trackset_by_motion(trackset: TrackSet, timestamps: np.ndarray,
                               majority: bool = True, turn_axis: bool = False) -> TrackSet:
     """Every track of ``trackset`` whose label is in ``labels`` (all when None) pointed by
     :func:`orient_by_motion`; ``timestamps`` ``(num_frames,)`` seconds of the sequence's
-    frames, indexed by the tracks' ``frame_idx``."""
+    frames, indexed by the tracks' ``frame_idx``. The settings are appended to the list
+    ``metainfo['heading_from_motion']``, one record per call in order, so that a chain with
+    one step per class keeps every step's settings."""
     check_motion_settings(window, min_speed, max_angle)
     ts = np.asarray(timestamps, dtype=np.float64).reshape(-1)
     out = []
@@ -184,8 +186,9 @@ def orient_trackset_by_motion(trackset: TrackSet, timestamps: np.ndarray,
                                turn_axis=turn_axis, scores=track.scores)
         out.append(Track(track.track_id, track.label, track.frame_idx, res.boxes, track.scores,
                          track.source))
+    record = dict(window=window, min_speed=min_speed, max_angle=max_angle, majority=majority,
+                  turn_axis=turn_axis, labels=None if labels is None else sorted(labels))
+    earlier = trackset.metainfo.get('heading_from_motion', [])
+    earlier = [earlier] if isinstance(earlier, dict) else list(earlier)   # files before lists
     return TrackSet(trackset.sequence_name, out, trackset.num_frames,
-                    dict(trackset.metainfo, heading_from_motion=dict(
-                        window=window, min_speed=min_speed, max_angle=max_angle,
-                        majority=majority, turn_axis=turn_axis,
-                        labels=None if labels is None else sorted(labels))))
+                    dict(trackset.metainfo, heading_from_motion=earlier + [record]))

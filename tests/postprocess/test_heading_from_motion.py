@@ -141,8 +141,8 @@ def test_registered_adapter_points_only_its_classes(tiny_sequence):
     np.testing.assert_allclose(cos['2'], 1.0, atol=1e-12)
     np.testing.assert_allclose(cos['0'], -1.0, atol=1e-12)    # Car: not pointed
     np.testing.assert_array_equal(out.tracks[3].boxes_world, ts.tracks[3].boxes_world)
-    assert out.metainfo['stage'] == 'final' and out.metainfo['heading_from_motion'][
-        'labels'] == [1, 2]
+    assert out.metainfo['stage'] == 'final' and [r['labels'] for r in out.metainfo[
+        'heading_from_motion']] == [[1, 2]]
     # through the sequence's frame times: the tiny sequence is too short for these tracks,
     # and its 5 frames span less than half of the 1-s window (nothing decided)
     _, seq = tiny_sequence
@@ -208,4 +208,8 @@ def test_turn_axis_quarter_turns_keep_the_footprint():
     ts = TrackSet('s', [Track('p', 1, np.arange(len(t)), det, np.ones(len(t)))], len(t))
     out = orient_trackset_by_motion(ts, t, step.labels, **step.kwargs)
     np.testing.assert_allclose(out.tracks[0].boxes_world, res.boxes)
-    assert out.metainfo['heading_from_motion']['turn_axis'] is True
+    assert [r['turn_axis'] for r in out.metainfo['heading_from_motion']] == [True]
+    # a second step (another class) keeps the first one's record
+    again = orient_trackset_by_motion(out, t, {2})
+    assert [(r['labels'], r['turn_axis']) for r in again.metainfo['heading_from_motion']] == [
+        ([1], True), ([2], False)]

@@ -1,4 +1,6 @@
 """The stage tools' keyed resume: kept when current, redone (and named) when settings change."""
+import argparse
+
 import numpy as np
 
 from ctrl_plugin.tracking import track_sequence
@@ -27,7 +29,6 @@ def test_smooth_tracks_keeps_current_outputs_and_redoes_changed_ones(tmp_path, c
 
 
 def test_postprocess_steps_by_short_name_take_every_configured_step_of_the_type():
-    import argparse
     tool = load_tool('postprocess')
     # the FSD chain's config: empty-box removal, then one heading step per class
     cfg = str(REPO / 'configs/autolabel/autolabel_synthetic_fsd.py')

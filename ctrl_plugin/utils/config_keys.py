@@ -39,7 +39,7 @@ PROJECT_KEYS = frozenset((
     'train_pipeline', 'train_root', 'use_dim', 'val_manifest', 'val_root', 'val_seq_root',
     'voxel_size', 'waymo_feature_columns',
     # schedule and test-time augmentation
-    'lr', 'max_epochs', 'tta_collate_fn', 'tta_flips', 'tta_rotations'))
+    'lr', 'max_epochs', 'max_iters', 'tta_collate_fn', 'tta_flips', 'tta_rotations'))
 
 
 class UnknownKey(NamedTuple):

@@ -106,3 +106,26 @@ def check_autolabel_chain(root, ckpt, tmp_path):
     assert len(dets) == 6
     assert all(np.isfinite(f.bboxes_3d).all() for f in dets.frames)
     TrackSet.load(tmp_path / 'labels' / 'final' / 'tiny.npz')
+
+
+def test_fsd_synthetic_2f_trains_by_iteration(tmp_path):
+    """The bench's 2-frame config as shipped (iteration loop, one-cycle over ``max_iters``,
+    checkpoints every quarter), shortened to 4 steps on a tiny sequence: the checkpoints fall
+    at steps 2 and 4 and the learning rate has annealed to its floor at the last step."""
+    root = tmp_path / 'seqs'
+    write_sequence(root, 'tiny', make_frames(6),
+                   dict(source='test', point_columns=['x', 'y', 'z', 'intensity', 't']))
+    work = tmp_path / 'fsd2f'
+    config = str(REPO / 'configs' / 'fsd' / 'fsd_synthetic_2f.py')
+    opts = [f'{k}_dataloader.dataset.data_root={root}' for k in ('train', 'val', 'test')]
+    opts += ['train_cfg.max_iters=4', 'train_cfg.val_interval=4', 'param_scheduler.0.end=4',
+             'default_hooks.checkpoint.interval=2', 'train_dataloader.dataset.frame_interval=1']
+    assert load_tool('train').main([config, '--work-dir', str(work), '--cfg-options',
+                                    *opts]) == 0
+    assert sorted(p.name for p in work.glob('iter_*.pth')) == ['iter_2.pth', 'iter_4.pth']
+    assert (work / 'last_checkpoint').read_text().strip().endswith('iter_4.pth')
+    state = torch.load(work / 'iter_4.pth', map_location='cpu', weights_only=False)
+    assert state['meta']['iter'] == 4
+    cfg = Config.fromfile(config)
+    floor = cfg.lr / 100.0 / 1000.0  # eta_max / div_factor / final_div_factor
+    np.testing.assert_allclose(state['optimizer']['param_groups'][0]['lr'], floor, rtol=1e-6)

@@ -1,5 +1,5 @@
 # FSD on the synthetic bench with one earlier sweep (2 frames: the key frame and t-0.2 s),
-# sized to train on 2 CPU cores in under an hour (docs/usage.md, "FSD"). The network and the
+# sized for 2 CPU cores (about an hour on both; docs/usage.md, "FSD"). The network and the
 # point reductions are those of configs/fsd/fsd_synthetic_9f.py (its header says what each
 # reduction replaces in the released recipe and why); this config differs in:
 # * input: the key frame and the sweep 2 frames (0.2 s) before it, moved into the key frame's
@@ -7,9 +7,9 @@
 #   walking pedestrian or a cyclist faces: the world's pedestrian looks the same from the front
 #   and from the back, so one frame cannot tell its heading (docs/results.md, "One earlier
 #   sweep for the pedestrians' heading");
-# * schedule: 1,400 steps of 2 frames (iteration-based, over every 2nd bench train frame:
-#   1.75 passes) instead of 4 epochs of 1,600 steps, so that the 2-frame training fits the
-#   hour on 2 cores; the one-cycle rate anneals over the 1,400 steps.
+# * schedule: the same 1,600 steps of 2 frames over every 2nd bench train frame (4 passes),
+#   written as an iteration loop (the one-cycle rate over max_iters, checkpoints every
+#   quarter), so that a shorter or longer schedule is one number.
 # Train: OMP_NUM_THREADS=2 python tools/train.py configs/fsd/fsd_synthetic_2f.py --work-dir W
 _base_ = ['../_base_/default_runtime.py', '../_base_/fsd.py']
 
@@ -21,7 +21,7 @@ use_dim = 4                            # x, y, z, intensity
 neighbour_offsets = [-2]               # frames: one earlier sweep, 0.2 s before the key frame
 point_channels = use_dim + 1           # + time
 voxel_size = [0.4, 0.4, 0.3]
-max_iters = 1400                       # training steps of batch_size frames
+max_iters = 1600                       # training steps of batch_size frames
 frame_interval = 2                     # every 2nd training frame
 lr = 3e-3
 
@@ -84,7 +84,7 @@ param_scheduler = [dict(type='SafeOneCycleLR', eta_max=lr, pct_start=0.1, div_fa
 # validation once, after the last step
 train_cfg = dict(_delete_=True, type='IterBasedTrainLoop', max_iters=max_iters,
                  val_interval=max_iters)
-# a checkpoint every quarter of the schedule (iter_350.pth ... iter_1400.pth), all kept
+# a checkpoint every quarter of the schedule (iter_400.pth ... iter_1600.pth), all kept
 default_hooks = dict(checkpoint=dict(by_epoch=False, interval=max_iters // 4, max_keep_ckpts=4))
 log_processor = dict(by_epoch=False)
 optim_wrapper = dict(optimizer=dict(lr=lr))

@@ -8,11 +8,38 @@ from typing import Optional
 import torch
 
 
-def segment_max(x: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
-    """``(size, C)`` element-wise maximum of the rows of each segment."""
+def _segment_amax(x: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
     out = x.new_zeros((size, x.shape[1]))
     return out.scatter_reduce(0, index[:, None].expand_as(x), x, reduce='amax',
                               include_self=False)
+
+
+class _SegmentMax(torch.autograd.Function):
+    """:func:`segment_max` with the gradient of ``scatter_reduce(reduce='amax',
+    include_self=False)`` — each output's gradient split evenly among the rows equal to it —
+    computed by gathers and an ``index_add_`` instead of torch's scatter-based backward
+    (about half the time on CPU for the SIR and VFE sizes; the same values)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
+        out = _segment_amax(x, index, size)
+        ctx.save_for_backward(x, index, out)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        x, index, out = ctx.saved_tensors
+        hit = (x == out.index_select(0, index)).to(grad.dtype)
+        ties = torch.zeros_like(grad).index_add_(0, index, hit).clamp_(min=1.0)
+        return hit * (grad / ties).index_select(0, index), None, None
+
+
+def segment_max(x: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
+    """``(size, C)`` element-wise maximum of the rows of each segment (differentiable in
+    ``x``: a segment's gradient goes to its maximal rows, split evenly among ties)."""
+    if x.requires_grad and torch.is_grad_enabled():
+        return _SegmentMax.apply(x, index, size)
+    return _segment_amax(x, index, size)
 
 
 def segment_mean(x: torch.Tensor, index: torch.Tensor, size: int,

@@ -50,7 +50,7 @@ class SIRBlock(nn.Module):
         x = x * self.rel_mlp(rel / 10.0)
         h1 = self.first(x)
         p1 = segment_max(h1, group, k)
-        h2 = self.second(torch.cat([h1, p1[group]], dim=1))
+        h2 = self.second(torch.cat([h1, p1.index_select(0, group)], dim=1))
         p2 = segment_max(h2, group, k)
         return torch.cat([p1, p2], dim=1), h2
 

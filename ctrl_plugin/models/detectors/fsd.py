@@ -189,7 +189,7 @@ class FSD(Base3DDetector):
                                    self.cluster_min_points)
         point = point[clusters.entry]
         f_cluster = t['points'][point, :3] - clusters.centres[clusters.cluster]
-        sir_in = torch.cat([t['logits'][point], t['votes'][point], t['feats'][point]], 1)
+        sir_in = torch.cat([t[k].index_select(0, point) for k in ('logits', 'votes', 'feats')], 1)
         sir = self.sir(t['points'][point], sir_in, f_cluster, clusters.cluster, clusters.num)
         head_out = self.cluster_head(sir.cluster_feats)
         return Stage1(t['points'], pre.batch, t['feats'], point, clusters, sir.point_feats,
@@ -211,8 +211,9 @@ class FSD(Base3DDetector):
         zero = s1.point_feats.new_zeros((len(bg), s1.point_feats.shape[1]))
         pts = torch.cat([s1.points[bg], s1.points[s1.entry_point]])
         batch = torch.cat([s1.batch[bg], s1.batch[s1.entry_point]])
-        feats = torch.cat([torch.cat([zero, s1.seg_feats[bg]], 1),
-                           torch.cat([s1.point_feats, s1.seg_feats[s1.entry_point]], 1)])
+        seg = s1.seg_feats
+        feats = torch.cat([torch.cat([zero, seg.index_select(0, bg)], 1),
+                           torch.cat([s1.point_feats, seg.index_select(0, s1.entry_point)], 1)])
         return pts, batch, feats
 
     def _run_roi_head(self, s1: Stage1, rois: torch.Tensor, roi_batch: torch.Tensor):

@@ -118,7 +118,7 @@ class GroupCorrectionHead(BaseModule):
         geo = roi_geometry(points[:, :3], rois, pairs) / 10.0
         p = points[pairs.point_idx]
         base = torch.cat([p[:, :3] / self.xyz_normalizer.to(p), p[:, 3:]], 1)
-        prev, pooled = feats[pairs.point_idx], []
+        prev, pooled = feats.index_select(0, pairs.point_idx), []
         for block in self.blocks:
             cf, prev = block(torch.cat([base, prev, geo], 1), geo * 10.0, pairs.roi_idx, r)
             pooled.append(cf)

@@ -83,5 +83,5 @@ class DynamicScatterVFE(BaseModule):
             x = layer(x)
             pooled = segment_max(x, pv, v)
             if k < len(self.layers) - 1:
-                x = torch.cat([x, pooled[pv]], dim=1)
+                x = torch.cat([x, pooled.index_select(0, pv)], dim=1)
         return VFEOutput(pooled, vox.coords, vox.point_voxel, vox.spatial_shape)

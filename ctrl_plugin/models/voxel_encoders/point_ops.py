@@ -22,7 +22,7 @@ def voxel_to_point(voxel_feats: torch.Tensor, coords: torch.Tensor, point_voxel:
     inside = point_voxel >= 0
     pv = point_voxel[inside]
     centre = voxel_centres(coords, voxel_size, point_cloud_range, xyz.dtype)
-    return torch.cat([voxel_feats[pv], xyz[inside] - centre[pv]], dim=1)
+    return torch.cat([voxel_feats.index_select(0, pv), xyz[inside] - centre[pv]], dim=1)
 
 
 class PreVoxelized(NamedTuple):

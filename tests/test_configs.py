@@ -142,3 +142,14 @@ def test_waymo_refiner_config_trains_one_step_on_waymo_layout(path, tiny_waymo_t
     import re
     with pytest.raises(ValueError, match=re.escape('feature_columns')):
         model.loss(**model.data_preprocessor(batch6, True))
+
+
+def test_fsd_synthetic_2f_restates_the_9f_network():
+    """configs/fsd/fsd_synthetic_2f.py repeats fsd_synthetic_9f.py's CPU-sized network and test
+    pipeline (one _base_ level: a sibling, not a child); the copies must not drift apart."""
+    two = Config.fromfile(str(CONFIG_DIR / 'fsd' / 'fsd_synthetic_2f.py'))
+    nine = Config.fromfile(str(CONFIG_DIR / 'fsd' / 'fsd_synthetic_9f.py'))
+    assert two.model.to_dict() == nine.model.to_dict()
+    assert two.test_pipeline == nine.test_pipeline
+    assert (two.load_dim, two.use_dim, two.voxel_size) == (nine.load_dim, nine.use_dim,
+                                                           nine.voxel_size)

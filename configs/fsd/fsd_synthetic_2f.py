@@ -1,7 +1,8 @@
 # FSD on the synthetic bench with one earlier sweep (2 frames: the key frame and t-0.2 s),
 # sized for 2 CPU cores (about an hour on both; docs/usage.md, "FSD"). The network and the
-# point reductions are those of configs/fsd/fsd_synthetic_9f.py (its header says what each
-# reduction replaces in the released recipe and why); this config differs in:
+# point reductions are those of configs/fsd/fsd_synthetic_9f.py, whose header says what each
+# reduction replaces in the released recipe and why; they are restated here because configs
+# keep one _base_ level, and tests/test_configs.py keeps the two equal. This config differs in:
 # * input: the key frame and the sweep 2 frames (0.2 s) before it, moved into the key frame's
 #   ego frame with the signed time channel. The earlier sweep is what shows which way a
 #   walking pedestrian or a cyclist faces: the world's pedestrian looks the same from the front

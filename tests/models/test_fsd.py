@@ -184,6 +184,32 @@ def test_loss_has_every_stage_and_is_finite_with_gradients():
     assert all(torch.isfinite(v) for v in losses.values())
 
 
+def test_flip_classifier_is_trained_and_turns_predicted_boxes():
+    roi_head = Config.fromfile(str(REPO / 'configs/smoke/fsd_smoke.py')).model.roi_head
+    model = _smoke(roi_head=dict(roi_head, flip_classifier=True)).train()
+    model.fsd_iteration = 0
+    (p0, d0), (p1, d1) = _scene(0), _scene(1)
+    losses = model.loss(dict(points=[p0, p1]), [d0, d1])
+    assert torch.isfinite(losses['loss_rcnn_flip'])
+    sum(losses.values()).backward()
+    assert model.roi_head.flip[-1].weight.grad.abs().sum() > 0
+    model.eval()
+    model.test_cfg.update(score_thr=0.0, max_num=50)
+    keep = model.predict(dict(points=[p0]), [d0.clone()])[0].pred_instances_3d
+    with torch.no_grad():  # every logit "flipped": the same boxes turned by π
+        model.roi_head.flip[-1].weight.zero_()
+        model.roi_head.flip[-1].bias.fill_(5.0)
+    turned = model.predict(dict(points=[p0]), [d0.clone()])[0].pred_instances_3d
+    with torch.no_grad():
+        model.roi_head.flip[-1].bias.fill_(-5.0)
+    plain = model.predict(dict(points=[p0]), [d0.clone()])[0].pred_instances_3d
+    a, b = plain.bboxes_3d.tensor, turned.bboxes_3d.tensor
+    assert len(a) == len(b) > 0 and len(keep) > 0
+    torch.testing.assert_close(b[:, :6], a[:, :6], atol=1e-2, rtol=0)
+    torch.testing.assert_close(torch.cos(b[:, 6] - a[:, 6]), -torch.ones(len(a)), atol=1e-4,
+                               rtol=0)
+
+
 def test_loss_without_gt_is_finite():
     model = _smoke().train()
     model.fsd_iteration = 0

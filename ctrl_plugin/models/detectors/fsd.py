@@ -26,7 +26,8 @@ from mmdet3d.structures import LiDARInstance3DBoxes
 from mmengine.structures import InstanceData
 
 from ...geometry.roi_points import gather_roi_points
-from ..heads.group_correction_head import corner_loss, decode_roi_deltas, encode_roi_deltas
+from ..heads.group_correction_head import (corner_loss, decode_roi_deltas, encode_roi_deltas,
+                                           roi_flip_target)
 from ..heads.sparse_cluster_head import Proposals
 from ..heads.vote_seg_head import decode_votes
 from ..task_modules.box_nms import rotated_nms
@@ -43,6 +44,7 @@ DEFAULT_TRAIN_CFG = dict(score_thr=0.1, max_num=500, topk=(600, 200, 200), enabl
                          num_rois=256, pos_fraction=0.55,
                          cls_pos_neg=((0.8, 0.2), (0.65, 0.15), (0.65, 0.15)),
                          rcnn_cls_weight=1.0, rcnn_reg_weight=2.0, rcnn_corner_weight=1.0,
+                         rcnn_flip_weight=1.0,
                          corner_classes=(0,))
 
 
@@ -270,7 +272,10 @@ class FSD(Base3DDetector):
             gt.append(g)
         zero = sum(p.sum() for p in self.roi_head.parameters()) * 0.0
         if not rois:
-            return dict(loss_rcnn_cls=zero, loss_rcnn_bbox=zero, loss_rcnn_corner=zero)
+            empty = dict(loss_rcnn_cls=zero, loss_rcnn_bbox=zero, loss_rcnn_corner=zero)
+            if self.roi_head.flip is not None:
+                empty['loss_rcnn_flip'] = zero
+            return empty
         rois, roi_batch, labels = torch.cat(rois), torch.cat(roi_batch), torch.cat(labels)
         iou, positive, gt = torch.cat(iou), torch.cat(positive), torch.cat(gt)
         out = self._run_roi_head(s1, rois, roi_batch)
@@ -294,6 +299,11 @@ class FSD(Base3DDetector):
         else:
             losses['loss_rcnn_bbox'] = out.reg.sum() * 0.0
             losses['loss_rcnn_corner'] = out.reg.sum() * 0.0
+        if out.flip is not None:
+            losses['loss_rcnn_flip'] = cfg['rcnn_flip_weight'] * (
+                F.binary_cross_entropy_with_logits(
+                    out.flip[pos], roi_flip_target(gt[pos], rois[pos]).to(out.flip))
+                if pos.any() else out.flip.sum() * 0.0)
         return losses
 
     @torch.no_grad()
@@ -327,7 +337,8 @@ class FSD(Base3DDetector):
         result = []
         for b in range(len(props)):
             keep = torch.nonzero((roi_batch == b) & out.non_empty).flatten()
-            boxes = decode_roi_deltas(out.reg[keep], rois[keep])
+            flip = out.flip[keep] > 0 if out.flip is not None else None
+            boxes = decode_roi_deltas(out.reg[keep], rois[keep], flip)
             idx = rotated_nms(boxes, scores[keep], float(self.test_cfg['rcnn_nms_thr']),
                               labels[keep])[:self.test_cfg['max_num']]
             result.append(Proposals(boxes[idx], out.cls[keep][idx].sigmoid(),

@@ -4,6 +4,7 @@ from .group_correction_head import (
     RoIHeadOutput,
     corner_loss,
     decode_roi_deltas,
+    roi_flip_target,
     encode_roi_deltas,
 )
 from .sparse_cluster_head import (
@@ -25,4 +26,4 @@ __all__ = ['RoiPairs', 'TrackRefineHead', 'TrackTemporalContext', 'group_points'
            'ClusterTargets', 'Proposals', 'SparseClusterHead', 'decode_cluster_boxes',
            'direction_bins', 'apply_direction_bins',
            'encode_cluster_boxes', 'GroupCorrectionHead', 'RoIHeadOutput', 'corner_loss',
-           'decode_roi_deltas', 'encode_roi_deltas']
+           'decode_roi_deltas', 'encode_roi_deltas', 'roi_flip_target']

@@ -11,6 +11,14 @@ channels, previous features (the 195 RoI-stage point features first), geometry /
 GELU + Dropout 0.1, last Linear with bias) give a score logit and 7 box deltas. RoIs without
 points get zeros and ``non_empty`` False.
 
+Flip classifier (ours, off by default; FSD has none): the deltas fold the heading into a half
+turn around the RoI's, so the way a box points is the first stage's. With
+``flip_classifier=True`` a third MLP of the same widths gives one logit per RoI, "the object
+points the other way" (:func:`roi_flip_target`: the GT heading is more than π/2 from the
+RoI's), trained on the positives; decoding turns the box by π where the logit is > 0. In the
+RoI frame the points show which end is which (a car's cabin sits back, earlier sweeps trail),
+the cue the first stage has to find in ego axes.
+
 Box deltas (:func:`encode_roi_deltas`, mmdet3d's ``DeltaXYZWLHRBBoxCoder`` in the RoI's
 canonical frame): the GT's bottom centre is moved into the RoI frame (minus the RoI bottom
 centre, rotated by −yaw), the heading difference folded into (−π/2, π/2] (a π flip of the GT),
@@ -18,7 +26,7 @@ then ``(dx/diag, dy/diag, Δz_centre/h_roi, log l/l_roi, log w/w_roi, log h/h_ro
 ``diag = √(l_roi² + w_roi²)``.
 """
 import math
-from typing import NamedTuple, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 import torch
 from mmdet3d.registry import MODELS
@@ -45,8 +53,17 @@ def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
                         torch.log(gt[:, 5] / rois[:, 5]), dyaw], 1)
 
 
-def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
-    """Inverse of :func:`encode_roi_deltas` (the heading as RoI yaw + Δyaw)."""
+def roi_flip_target(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
+    """``(R,)`` bool: the ``(R, 7)`` GT heading is more than π/2 from its ``(R, 7)`` RoI's
+    (the π turn :func:`encode_roi_deltas` folds away)."""
+    dyaw = torch.remainder(gt[:, 6] - rois[:, 6] + math.pi, 2 * math.pi) - math.pi
+    return dyaw.abs() > math.pi / 2
+
+
+def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor,
+                      flip: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """Inverse of :func:`encode_roi_deltas` (the heading as RoI yaw + Δyaw); ``flip (R,)``
+    bool turns those boxes by π (heading wrapped into (−π, π])."""
     diag = torch.hypot(rois[:, 3], rois[:, 4])
     size = rois[:, 3:6] * torch.exp(deltas[:, 3:6])
     lx, ly = deltas[:, 0] * diag, deltas[:, 1] * diag
@@ -54,7 +71,11 @@ def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
     c, s = torch.cos(rois[:, 6]), torch.sin(rois[:, 6])
     xyz = torch.stack([rois[:, 0] + lx * c - ly * s, rois[:, 1] + lx * s + ly * c,
                        rois[:, 2] + lz], 1)
-    return torch.cat([xyz, size, (rois[:, 6] + deltas[:, 6])[:, None]], 1)
+    yaw = rois[:, 6] + deltas[:, 6]
+    if flip is not None:
+        yaw = yaw + flip.to(yaw) * math.pi
+        yaw = math.pi - torch.remainder(math.pi - yaw, 2 * math.pi)
+    return torch.cat([xyz, size, yaw[:, None]], 1)
 
 
 def corner_loss(pred: torch.Tensor, gt: torch.Tensor, delta: float = 1.0) -> torch.Tensor:
@@ -79,11 +100,13 @@ def roi_geometry(xyz: torch.Tensor, rois: torch.Tensor, pairs: RoIPointPairs) ->
 
 
 class RoIHeadOutput(NamedTuple):
-    """``cls (R,)`` logits, ``reg (R, 7)`` deltas, ``non_empty (R,)`` bool."""
+    """``cls (R,)`` logits, ``reg (R, 7)`` deltas, ``non_empty (R,)`` bool, ``flip (R,)``
+    flip logits (None without the flip classifier)."""
 
     cls: torch.Tensor
     reg: torch.Tensor
     non_empty: torch.Tensor
+    flip: Optional[torch.Tensor] = None
 
 
 @MODELS.register_module()
@@ -96,12 +119,13 @@ class GroupCorrectionHead(BaseModule):
         channels: block width (FSD 128); blocks: number of SIR blocks (FSD 6).
         hidden: cls / reg MLP widths (FSD (512, 512)); dropout: their dropout (FSD 0.1).
         xyz_normalizer: divisors of x, y, z in the block input (FSD (20, 20, 4)).
+        flip_classifier: add the flip logit (ours; module docstring). Off: FSD's head.
     """
 
     def __init__(self, *, point_channels: int = 5, feat_channels: int = 195,
                  channels: int = 128, blocks: int = 6, hidden: Sequence[int] = (512, 512),
                  dropout: float = 0.1, xyz_normalizer: Sequence[float] = (20.0, 20.0, 4.0),
-                 init_cfg=None) -> None:
+                 flip_classifier: bool = False, init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
         widths = [point_channels + feat_channels + 13] + [point_channels + channels + 13] * (
             blocks - 1)
@@ -109,6 +133,8 @@ class GroupCorrectionHead(BaseModule):
         roi = 2 * channels * blocks
         self.cls = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=1)
         self.reg = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=7)
+        self.flip = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=1
+                                  ) if flip_classifier else None
         self.register_buffer('xyz_normalizer', torch.tensor(xyz_normalizer), persistent=False)
 
     def forward(self, points: torch.Tensor, feats: torch.Tensor, rois: torch.Tensor,
@@ -127,4 +153,5 @@ class GroupCorrectionHead(BaseModule):
         non_empty[pairs.roi_idx] = True
         cls = self.cls(roi_feat)[:, 0] * non_empty
         reg = self.reg(roi_feat) * non_empty[:, None]
-        return RoIHeadOutput(cls, reg, non_empty)
+        flip = self.flip(roi_feat)[:, 0] * non_empty if self.flip is not None else None
+        return RoIHeadOutput(cls, reg, non_empty, flip)

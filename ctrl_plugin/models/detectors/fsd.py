@@ -26,8 +26,12 @@ from mmdet3d.structures import LiDARInstance3DBoxes
 from mmengine.structures import InstanceData
 
 from ...geometry.roi_points import gather_roi_points
-from ..heads.group_correction_head import (corner_loss, decode_roi_deltas, encode_roi_deltas,
-                                           roi_flip_target)
+from ..heads.group_correction_head import (
+    corner_loss,
+    decode_roi_deltas,
+    encode_roi_deltas,
+    roi_flip_target,
+)
 from ..heads.sparse_cluster_head import Proposals
 from ..heads.vote_seg_head import decode_votes
 from ..task_modules.box_nms import rotated_nms

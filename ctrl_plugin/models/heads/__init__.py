@@ -4,8 +4,8 @@ from .group_correction_head import (
     RoIHeadOutput,
     corner_loss,
     decode_roi_deltas,
-    roi_flip_target,
     encode_roi_deltas,
+    roi_flip_target,
 )
 from .sparse_cluster_head import (
     ClusterHeadOutput,

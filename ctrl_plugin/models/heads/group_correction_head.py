@@ -33,18 +33,22 @@ from mmdet3d.registry import MODELS
 from mmengine.model import BaseModule
 from torch import nn
 
-from ...geometry import box_corners_3d
+from ...geometry import box_corners_3d, wrap_yaw
 from ...geometry.roi_points import RoIPointPairs, to_roi_frame
 from ..backbones.sparse_instance_recognition import SIRBlock
 from ..layers import linear_blocks
 
 
+def roi_flip_target(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
+    """``(R,)`` bool: the ``(R, 7)`` GT heading is more than π/2 from its ``(R, 7)`` RoI's
+    (the π turn :func:`encode_roi_deltas` folds away)."""
+    return wrap_yaw(gt[:, 6] - rois[:, 6]).abs() > math.pi / 2
+
+
 def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
     """``(R, 7)`` GT boxes against their ``(R, 7)`` RoIs → ``(R, 7)`` deltas."""
-    dyaw = gt[:, 6] - rois[:, 6]
-    dyaw = torch.remainder(dyaw + math.pi, 2 * math.pi) - math.pi  # (−π, π]
-    flip = dyaw.abs() > math.pi / 2
-    dyaw = torch.where(flip, dyaw - torch.sign(dyaw) * math.pi, dyaw)
+    dyaw = wrap_yaw(gt[:, 6] - rois[:, 6])  # [−π, π)
+    dyaw = torch.where(roi_flip_target(gt, rois), dyaw - torch.sign(dyaw) * math.pi, dyaw)
     local = to_roi_frame(gt[:, :3], rois, origin='bottom')
     diag = torch.hypot(rois[:, 3], rois[:, 4])
     z = (local[:, 2] + gt[:, 5] / 2 - rois[:, 5] / 2) / rois[:, 5]
@@ -53,17 +57,10 @@ def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
                         torch.log(gt[:, 5] / rois[:, 5]), dyaw], 1)
 
 
-def roi_flip_target(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
-    """``(R,)`` bool: the ``(R, 7)`` GT heading is more than π/2 from its ``(R, 7)`` RoI's
-    (the π turn :func:`encode_roi_deltas` folds away)."""
-    dyaw = torch.remainder(gt[:, 6] - rois[:, 6] + math.pi, 2 * math.pi) - math.pi
-    return dyaw.abs() > math.pi / 2
-
-
 def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor,
                       flip: Optional[torch.Tensor] = None) -> torch.Tensor:
     """Inverse of :func:`encode_roi_deltas` (the heading as RoI yaw + Δyaw); ``flip (R,)``
-    bool turns those boxes by π (heading wrapped into (−π, π])."""
+    bool turns those boxes by π (heading wrapped into [−π, π))."""
     diag = torch.hypot(rois[:, 3], rois[:, 4])
     size = rois[:, 3:6] * torch.exp(deltas[:, 3:6])
     lx, ly = deltas[:, 0] * diag, deltas[:, 1] * diag
@@ -73,8 +70,7 @@ def decode_roi_deltas(deltas: torch.Tensor, rois: torch.Tensor,
                        rois[:, 2] + lz], 1)
     yaw = rois[:, 6] + deltas[:, 6]
     if flip is not None:
-        yaw = yaw + flip.to(yaw) * math.pi
-        yaw = math.pi - torch.remainder(math.pi - yaw, 2 * math.pi)
+        yaw = wrap_yaw(yaw + flip.to(yaw) * math.pi)
     return torch.cat([xyz, size, yaw[:, None]], 1)
 
 

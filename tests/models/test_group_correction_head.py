@@ -92,3 +92,22 @@ def test_flip_classifier_gives_a_logit_per_roi_and_zero_for_empty_ones():
     out = head(pts, torch.randn(200, 195), rois, pairs)
     assert out.flip.shape == (2,) and out.flip[1] == 0 and out.flip[0] != 0
     assert plain.eval()(pts, torch.randn(200, 195), rois, pairs).flip is None
+
+
+def test_detached_flip_loss_trains_the_flip_mlp_only():
+    pts = torch.cat([torch.randn(200, 3) + torch.tensor([0, 0, 0.8]), torch.rand(200, 2)], 1)
+    rois = torch.tensor([[0.0, 0.0, 0.0, 4.5, 1.9, 1.6, 0.2]])
+    pairs = gather_roi_points(pts[:, :3], torch.zeros(200, dtype=torch.int64), rois,
+                              torch.zeros(1, dtype=torch.int64))
+    feats = torch.randn(200, 195)
+    for detach in (False, True):
+        torch.manual_seed(0)
+        head = MODELS.build(dict(type='GroupCorrectionHead', flip_classifier=True,
+                                 flip_detach=detach)).eval()
+        head(pts, feats, rois, pairs).flip.sum().backward()
+        block_grad = sum(p.grad.abs().sum() for p in head.blocks.parameters()
+                         if p.grad is not None)
+        assert all(p.grad is not None and p.grad.abs().sum() > 0
+                   for p in head.flip.parameters() if p.dim() > 1)
+        # the shared blocks get the flip's gradient only when it is not detached
+        assert (block_grad == 0) == detach

@@ -17,7 +17,9 @@ turn around the RoI's, so the way a box points is the first stage's. With
 points the other way" (:func:`roi_flip_target`: the GT heading is more than π/2 from the
 RoI's), trained on the positives; decoding turns the box by π where the logit is > 0. In the
 RoI frame the points show which end is which (a car's cabin sits back, earlier sweeps trail),
-the cue the first stage has to find in ego axes.
+the cue the first stage has to find in ego axes. With ``flip_detach=True`` the flip MLP reads the
+RoI feature with its gradient stopped: the flip loss trains that MLP only, so the shared blocks,
+``cls`` and ``reg`` learn as without it.
 
 Box deltas (:func:`encode_roi_deltas`, mmdet3d's ``DeltaXYZWLHRBBoxCoder`` in the RoI's
 canonical frame): the GT's bottom centre is moved into the RoI frame (minus the RoI bottom
@@ -116,12 +118,14 @@ class GroupCorrectionHead(BaseModule):
         hidden: cls / reg MLP widths (FSD (512, 512)); dropout: their dropout (FSD 0.1).
         xyz_normalizer: divisors of x, y, z in the block input (FSD (20, 20, 4)).
         flip_classifier: add the flip logit (ours; module docstring). Off: FSD's head.
+        flip_detach: stop the flip loss's gradient at the RoI feature (module docstring).
     """
 
     def __init__(self, *, point_channels: int = 5, feat_channels: int = 195,
                  channels: int = 128, blocks: int = 6, hidden: Sequence[int] = (512, 512),
                  dropout: float = 0.1, xyz_normalizer: Sequence[float] = (20.0, 20.0, 4.0),
-                 flip_classifier: bool = False, init_cfg=None) -> None:
+                 flip_classifier: bool = False, flip_detach: bool = False,
+                 init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
         widths = [point_channels + feat_channels + 13] + [point_channels + channels + 13] * (
             blocks - 1)
@@ -131,6 +135,7 @@ class GroupCorrectionHead(BaseModule):
         self.reg = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=7)
         self.flip = linear_blocks([roi, *hidden], 'gelu', dropout=dropout, out=1
                                   ) if flip_classifier else None
+        self.flip_detach = flip_detach
         self.register_buffer('xyz_normalizer', torch.tensor(xyz_normalizer), persistent=False)
 
     def forward(self, points: torch.Tensor, feats: torch.Tensor, rois: torch.Tensor,
@@ -149,5 +154,8 @@ class GroupCorrectionHead(BaseModule):
         non_empty[pairs.roi_idx] = True
         cls = self.cls(roi_feat)[:, 0] * non_empty
         reg = self.reg(roi_feat) * non_empty[:, None]
-        flip = self.flip(roi_feat)[:, 0] * non_empty if self.flip is not None else None
+        flip = None
+        if self.flip is not None:
+            flip_in = roi_feat.detach() if self.flip_detach else roi_feat
+            flip = self.flip(flip_in)[:, 0] * non_empty
         return RoIHeadOutput(cls, reg, non_empty, flip)

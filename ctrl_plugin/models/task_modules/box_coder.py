@@ -9,9 +9,9 @@ proposal's BEV diagonal ``√(l² + w²)`` and geometric centres ``z_c = z + h /
 
 :func:`decode` inverts :func:`encode` exactly (up to the yaw period).
 """
-import math
-
 import torch
+
+from ...geometry import wrap_yaw
 
 
 def encode(gt: torch.Tensor, proposals: torch.Tensor) -> torch.Tensor:
@@ -25,7 +25,7 @@ def encode(gt: torch.Tensor, proposals: torch.Tensor) -> torch.Tensor:
         (gt[..., 1] - proposals[..., 1]) / diag,
         (zc_g - zc_p) / size_p[..., 2],
         *torch.log(gt[..., 3:6].clamp(min=1e-3) / size_p).unbind(-1),
-        torch.remainder(gt[..., 6] - proposals[..., 6] + math.pi, 2 * math.pi) - math.pi,
+        wrap_yaw(gt[..., 6] - proposals[..., 6]),
     ], dim=-1)
 
 
@@ -35,7 +35,7 @@ def decode(deltas: torch.Tensor, proposals: torch.Tensor) -> torch.Tensor:
     size_p = proposals[..., 3:6].clamp(min=1e-3)
     size = size_p * torch.exp(deltas[..., 3:6])
     zc = proposals[..., 2] + proposals[..., 5] / 2 + deltas[..., 2] * size_p[..., 2]
-    yaw = torch.remainder(proposals[..., 6] + deltas[..., 6] + math.pi, 2 * math.pi) - math.pi
+    yaw = wrap_yaw(proposals[..., 6] + deltas[..., 6])
     return torch.stack([proposals[..., 0] + deltas[..., 0] * diag,
                         proposals[..., 1] + deltas[..., 1] * diag,
                         zc - size[..., 2] / 2, size[..., 0], size[..., 1], size[..., 2], yaw],

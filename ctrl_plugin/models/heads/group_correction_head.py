@@ -41,16 +41,26 @@ from ..backbones.sparse_instance_recognition import SIRBlock
 from ..layers import linear_blocks
 
 
+def _heading_offset(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
+    """``(R,)`` GT heading minus its RoI's, wrapped into [−π, π)."""
+    return wrap_yaw(gt[:, 6] - rois[:, 6])
+
+
+def _points_back(dyaw: torch.Tensor) -> torch.Tensor:
+    """``(R,)`` bool: a wrapped heading offset beyond a quarter turn (the flip rule)."""
+    return dyaw.abs() > math.pi / 2
+
+
 def roi_flip_target(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
     """``(R,)`` bool: the ``(R, 7)`` GT heading is more than π/2 from its ``(R, 7)`` RoI's
     (the π turn :func:`encode_roi_deltas` folds away)."""
-    return wrap_yaw(gt[:, 6] - rois[:, 6]).abs() > math.pi / 2
+    return _points_back(_heading_offset(gt, rois))
 
 
 def encode_roi_deltas(gt: torch.Tensor, rois: torch.Tensor) -> torch.Tensor:
     """``(R, 7)`` GT boxes against their ``(R, 7)`` RoIs → ``(R, 7)`` deltas."""
-    dyaw = wrap_yaw(gt[:, 6] - rois[:, 6])  # [−π, π)
-    dyaw = torch.where(roi_flip_target(gt, rois), dyaw - torch.sign(dyaw) * math.pi, dyaw)
+    dyaw = _heading_offset(gt, rois)
+    dyaw = torch.where(_points_back(dyaw), dyaw - torch.sign(dyaw) * math.pi, dyaw)
     local = to_roi_frame(gt[:, :3], rois, origin='bottom')
     diag = torch.hypot(rois[:, 3], rois[:, 4])
     z = (local[:, 2] + gt[:, 5] / 2 - rois[:, 5] / 2) / rois[:, 5]

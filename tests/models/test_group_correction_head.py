@@ -3,6 +3,8 @@ RoI delta coder (round trip for several yaws, the π fold), forward on gathered 
 empty RoI, the flip classifier's target, decoding and output."""
 import math
 
+import pytest
+
 import torch
 from mmdet3d.registry import MODELS
 
@@ -111,3 +113,8 @@ def test_detached_flip_loss_trains_the_flip_mlp_only():
                    for p in head.flip.parameters() if p.dim() > 1)
         # the shared blocks get the flip's gradient only when it is not detached
         assert (block_grad == 0) == detach
+
+
+def test_detached_flip_without_the_flip_classifier_is_an_error():
+    with pytest.raises(ValueError, match='flip_detach=True needs flip_classifier=True'):
+        MODELS.build(dict(type='GroupCorrectionHead', flip_detach=True))

@@ -128,7 +128,8 @@ class GroupCorrectionHead(BaseModule):
         hidden: cls / reg MLP widths (FSD (512, 512)); dropout: their dropout (FSD 0.1).
         xyz_normalizer: divisors of x, y, z in the block input (FSD (20, 20, 4)).
         flip_classifier: add the flip logit (ours; module docstring). Off: FSD's head.
-        flip_detach: stop the flip loss's gradient at the RoI feature (module docstring).
+        flip_detach: stop the flip loss's gradient at the RoI feature (module docstring);
+            needs ``flip_classifier=True`` (ValueError otherwise: it would change nothing).
     """
 
     def __init__(self, *, point_channels: int = 5, feat_channels: int = 195,
@@ -137,6 +138,9 @@ class GroupCorrectionHead(BaseModule):
                  flip_classifier: bool = False, flip_detach: bool = False,
                  init_cfg=None) -> None:
         super().__init__(init_cfg=init_cfg)
+        if flip_detach and not flip_classifier:
+            raise ValueError('GroupCorrectionHead: flip_detach=True needs flip_classifier=True '
+                             '(without the flip logit there is no flip gradient to stop)')
         widths = [point_channels + feat_channels + 13] + [point_channels + channels + 13] * (
             blocks - 1)
         self.blocks = nn.ModuleList(SIRBlock(c, channels, gate_channels=13) for c in widths)

@@ -4,7 +4,6 @@ empty RoI, the flip classifier's target, decoding and output."""
 import math
 
 import pytest
-
 import torch
 from mmdet3d.registry import MODELS
 

@@ -1,20 +1,29 @@
 """tools/model_converters/swap_ema.py on a checkpoint as mmengine's EMAHook writes it: the
-swapped file holds the raw weights in state_dict, swapping twice restores the average, and
-bad input is a clear error that leaves the input alone."""
+swapped file holds the raw weights in state_dict and loads strictly into the model (a sparse
+convolution included, whose loader reads the module version), swapping twice restores the
+average, and bad input is a clear error that leaves the input alone."""
 from types import SimpleNamespace
 
 import pytest
 import torch
+from mmcv.cnn import build_conv_layer
 from mmengine.hooks import EMAHook
+from mmengine.runner import load_checkpoint
 
 from ..conftest import load_tool
 
 
+def _model():
+    import mmdet3d.models  # noqa: F401  (registers spconv 2's SubMConv3d with mmcv)
+    return torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4),
+                               build_conv_layer(dict(type='SubMConv3d', indice_key='a'), 4, 2, 3))
+
+
 def _ema_checkpoint(path):
-    """A two-layer model after a few EMA updates, saved through EMAHook.before_save_checkpoint;
+    """A small model after a few EMA updates, saved through EMAHook.before_save_checkpoint;
     returns (raw state_dict, averaged state_dict)."""
     torch.manual_seed(0)
-    model = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4))
+    model = _model()
     hook = EMAHook(momentum=0.5)
     runner = SimpleNamespace(model=model)
     hook.before_run(runner)
@@ -44,6 +53,11 @@ def test_swap_gives_the_raw_weights_and_twice_the_average(tmp_path):
     for k in raw:
         assert torch.equal(swapped['state_dict'][k], raw[k]), k
     assert swapped['meta'] == {'iter': 3}
+    # the module versions survive: without them the sparse conv's weight would be permuted
+    model = _model()
+    load_checkpoint(model, str(raw_out), map_location='cpu', strict=True)
+    for k, v in model.state_dict().items():
+        assert torch.equal(v, raw[k]), k
     assert tool.main([str(raw_out), str(back)]) == 0
     again = torch.load(back, weights_only=False)
     for k in avg:

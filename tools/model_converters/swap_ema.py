@@ -12,6 +12,7 @@ The input is never changed; an input without ``ema_state_dict``, or an output pa
 the input, is an error naming the file.
 """
 import argparse
+import copy
 import os
 import sys
 from typing import Dict
@@ -23,12 +24,14 @@ def swap_ema_weights(checkpoint: Dict) -> Dict:
     """A copy of ``checkpoint`` (a dict) whose ``state_dict`` and ``ema_state_dict`` weights are
     exchanged key by key (``ema_state_dict['module.' + k]`` ↔ ``state_dict[k]``); keys of
     ``ema_state_dict`` without the prefix (``steps``) stay. ValueError on a missing field or a
-    key of the average that the model lacks."""
+    key of the average that the model lacks. Each dict keeps its ``_metadata`` (the module
+    versions that loaders read: mmdet3d's sparse convolutions take a weight without a version
+    for the old mmcv layout and permute it)."""
     for field in ('state_dict', 'ema_state_dict'):
         if field not in checkpoint:
             raise ValueError(f'checkpoint has no "{field}" (not written by EMAHook?)')
-    model = dict(checkpoint['state_dict'])
-    ema = dict(checkpoint['ema_state_dict'])
+    model = copy.copy(checkpoint['state_dict'])   # a shallow copy keeps _metadata
+    ema = copy.copy(checkpoint['ema_state_dict'])
     for key in list(ema):
         if not key.startswith('module.'):
             continue

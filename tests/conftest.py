@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 import ctrl_plugin  # noqa: F401  (registers modules, applies compat fixes)
 from ctrl_plugin.geometry import yaw_pose
@@ -133,3 +134,14 @@ def tiny_waymo_track_db(tmp_path):
     mask_index`` + ``time_enc`` (7 columns)."""
     from ctrl_plugin.sequences.waymo_infos import WAYMO_POINT_COLUMNS
     return _track_db(tmp_path, 'tdb_waymo', 6, dict(point_columns=WAYMO_POINT_COLUMNS))
+
+
+@pytest.fixture
+def one_thread():
+    """Bitwise equality needs one intra-op thread: with two, the CPU sparse-conv / scatter
+    reductions are not bitwise deterministic (two uninterrupted runs of the refiner differ by
+    ~5e-3; an untrained FSD's near-tied boxes move by centimetres or swap places)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

@@ -219,7 +219,7 @@ def test_loss_without_gt_is_finite():
     sum(losses.values()).backward()
 
 
-def test_predict_returns_lidar_boxes_and_is_batch_correct():
+def test_predict_returns_lidar_boxes_and_is_batch_correct(one_thread):
     model = _smoke(test_cfg=dict(score_thr=0.0, max_num=50)).eval()
     (p0, d0), (p1, d1) = _scene(0), _scene(1)
     both = model.predict(dict(points=[p0, p1]), [d0.clone(), d1.clone()])
@@ -229,12 +229,12 @@ def test_predict_returns_lidar_boxes_and_is_batch_correct():
     assert len(pred.scores_3d) == len(pred.labels_3d) == len(pred.bboxes_3d) > 0
     assert ((pred.scores_3d >= 0) & (pred.scores_3d <= 1)).all()
     ref = alone[0].pred_instances_3d
-    # spconv's CPU kernels sum in a thread-dependent order (~1e-5 on the UNet features, the
-    # same input twice); a voted centre near a cluster-voxel edge turns that into millimetres.
-    # Mixing samples would change the boxes by metres or their number.
+    # one thread (fixture): with two, spconv's CPU kernels sum in a run-dependent order, and
+    # this untrained model's near-tied boxes then move by centimetres or swap places. Mixing
+    # samples would change the boxes by metres or their number.
     assert pred.bboxes_3d.tensor.shape == ref.bboxes_3d.tensor.shape
-    assert torch.allclose(pred.bboxes_3d.tensor, ref.bboxes_3d.tensor, atol=1e-2)
-    assert torch.allclose(pred.scores_3d, ref.scores_3d, atol=1e-3)
+    assert torch.allclose(pred.bboxes_3d.tensor, ref.bboxes_3d.tensor, atol=1e-4)
+    assert torch.allclose(pred.scores_3d, ref.scores_3d, atol=1e-5)
 
 
 def test_predict_without_roi_head_gives_the_proposals():

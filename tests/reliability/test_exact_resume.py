@@ -3,7 +3,6 @@ augmentation is seeded per (epoch, sample) by EpochSeededSampler + TrackDataset,
 main-process randomness per iteration by IterationSeedHook."""
 from pathlib import Path
 
-import pytest
 import torch
 from mmdet3d.registry import DATA_SAMPLERS, DATASETS, HOOKS
 
@@ -31,16 +30,6 @@ def test_sampler_yields_epoch_and_dataset_seeds_per_sample(tiny_track_db):
     x = torch.rand(3)
     hook.before_train_iter(runner, 0)
     torch.testing.assert_close(torch.rand(3), x)
-
-
-@pytest.fixture
-def one_thread():
-    """Bitwise equality needs one intra-op thread: with two, the CPU sparse-conv / scatter
-    reductions are not bitwise deterministic (two uninterrupted runs differ by ~5e-3)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 def test_resumed_training_equals_uninterrupted(tiny_track_db, tmp_path, one_thread):

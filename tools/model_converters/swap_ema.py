@@ -12,36 +12,30 @@ The input is never changed; an input without ``ema_state_dict``, or an output pa
 the input, is an error naming the file.
 """
 import argparse
-import copy
 import os
 import sys
 from typing import Dict
 
 import torch
+from mmengine.hooks import EMAHook
 
 
 def swap_ema_weights(checkpoint: Dict) -> Dict:
-    """A copy of ``checkpoint`` (a dict) whose ``state_dict`` and ``ema_state_dict`` weights are
-    exchanged key by key (``ema_state_dict['module.' + k]`` ↔ ``state_dict[k]``); keys of
-    ``ema_state_dict`` without the prefix (``steps``) stay. ValueError on a missing field or a
-    key of the average that the model lacks. Each dict keeps its ``_metadata`` (the module
-    versions that loaders read: mmdet3d's sparse convolutions take a weight without a version
-    for the old mmcv layout and permute it)."""
+    """Exchange ``checkpoint``'s ``state_dict`` and ``ema_state_dict`` weights in place, by the
+    swap ``EMAHook`` itself applies on saving and resuming (``ema_state_dict['module.' + k]`` ↔
+    ``state_dict[k]``; ``steps`` stays); returns ``checkpoint``. In place, each dict keeps its
+    ``_metadata`` (the module versions that loaders read: mmdet3d's sparse convolutions take a
+    weight without a version for the old mmcv layout and permute it). ValueError on a missing
+    field or a key of the average that the model lacks."""
     for field in ('state_dict', 'ema_state_dict'):
         if field not in checkpoint:
             raise ValueError(f'checkpoint has no "{field}" (not written by EMAHook?)')
-    model = copy.copy(checkpoint['state_dict'])   # a shallow copy keeps _metadata
-    ema = copy.copy(checkpoint['ema_state_dict'])
-    for key in list(ema):
-        if not key.startswith('module.'):
-            continue
-        name = key[len('module.'):]
-        if name not in model:
-            raise ValueError(f'ema_state_dict key "{key}" has no "{name}" in state_dict')
-        ema[key], model[name] = model[name], ema[key]
-    out = dict(checkpoint)
-    out['state_dict'], out['ema_state_dict'] = model, ema
-    return out
+    try:
+        EMAHook()._swap_ema_state_dict(checkpoint)
+    except KeyError as err:
+        raise ValueError(f'ema_state_dict key "module.{err.args[0]}" has no '
+                         f'"{err.args[0]}" in state_dict') from None
+    return checkpoint
 
 
 def main(argv=None) -> int:

@@ -15,7 +15,8 @@ proposals = dict(rescorer=None, smoothing_window=None)
 # track databases (tools/dataset_converters/create_track_data.py options): crop growth (m), points per proposal
 track_data = dict(extra_width=2.0, max_points=1024, seed=0)
 # refiner: an mmdet3d config + checkpoint (TrackRefiner), Track TTA on or off, optional
-# cfg_options for its config; config None: no refiner, the labels are the proposals
+# cfg_options for its config, optional classes (the classes that take the refiner's boxes;
+# the others keep their proposals); config None: no refiner, the labels are the proposals
 refiner = dict(config=None, checkpoint=None, tta=False)
 # post-processing steps in order (TASK_UTILS): empty-box removal, TCO with the 'sparse' preset
 # (ours, for sparse LiDAR shapes; 'paper' is exactly the paper's procedure)

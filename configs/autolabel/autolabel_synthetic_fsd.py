@@ -18,8 +18,11 @@ detector = dict(_delete_=True, type='mmdet3d',
 # benchmarks/bench_tracker_threshold.py (docs/results.md, "Base detector").
 tracker = dict(score_threshold=0.3)
 proposals = dict(rescorer=f'{models}/rescorer.pkl', smoothing_window=5)
+# The refiner's boxes for pedestrians and cyclists; cars keep their proposals, whose boxes
+# from this FSD the refiner does not improve (val chose: docs/results.md, "The chain from
+# the 2-frame model").
 refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
-               checkpoint=f'{models}/refiner.pth', tta=True)
+               checkpoint=f'{models}/refiner.pth', tta=True, classes=['Pedestrian', 'Cyclist'])
 # Track TTA on, empty-box removal on, automatic TCO off, as configs/autolabel/
 # autolabel_synthetic.py (the base's list, configs/_base_/autolabel.py, turns TCO back on).
 # Then pedestrians and cyclists point the way their tracks travel over a second: the earlier

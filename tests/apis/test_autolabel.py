@@ -103,6 +103,27 @@ def test_autolabel_writes_labels_exports_and_report(tiny_root, smoke_checkpoint,
     third = AutoLabeler(cfg).run(str(tiny_root), str(out), resume=True)
     assert third.stages['detect'].run == 0 and third.stages['track'].run == 2
     assert third.stages['export'].run == 2
+    # the refiner for cars only: the refine stage is redone (nothing before it), the car
+    # tracks are the refiner's as before, every other track is its proposal again
+    every = {n: {t.track_id: t for t in TrackSet.load(out / 'refined' / f'{n}.npz')}
+             for n in names}
+    cfg['refiner'] = dict(config=SMOKE, checkpoint=smoke_checkpoint, classes=['Car'])
+    fourth = AutoLabeler(cfg).run(str(tiny_root), str(out), resume=True)
+    assert [fourth.stages[k].run for k in ('detect', 'track', 'proposals', 'trackdata',
+                                          'refine')] == [0, 0, 0, 0, 2]
+    kept = changed = 0
+    for name in names:
+        props = {t.track_id: t for t in TrackSet.load(out / 'proposals' / f'{name}.npz')}
+        refined = TrackSet.load(out / 'refined' / f'{name}.npz')
+        assert sorted(t.track_id for t in refined) == sorted(props)
+        for t in refined:
+            want = every[name][t.track_id] if t.label == 0 else props[t.track_id]
+            np.testing.assert_array_equal(t.boxes_world, want.boxes_world)
+            np.testing.assert_array_equal(t.scores, want.scores)
+            kept += t.label != 0
+            changed += t.label == 0 and not np.array_equal(t.boxes_world,
+                                                           props[t.track_id].boxes_world)
+    assert kept and changed
 
 
 def test_killed_run_resumes_to_the_same_result(tiny_root, smoke_checkpoint, tmp_path):
@@ -155,6 +176,10 @@ def test_bad_sequence_is_reported_and_skipped(tiny_root, tmp_path):
 def test_config_errors_name_the_field():
     with pytest.raises(ValueError, match='detector.type'):
         AutoLabeler(dict(detector=dict(type='fsd')))
+    for bad in (['Truck'], [], 'Car'):
+        with pytest.raises(ValueError, match='refiner.classes'):
+            AutoLabeler(dict(detector=dict(type='simulated'),
+                             refiner=dict(config=SMOKE, checkpoint='x.pth', classes=bad)))
     with pytest.raises(ValueError, match='refiner.checkpoint'):
         AutoLabeler(dict(detector=dict(type='simulated'),
                          refiner=dict(config=SMOKE, checkpoint='/no/such.pth')))
@@ -235,3 +260,24 @@ def test_any_mmdet3d_detector_through_the_test_loop(tiny_root, tmp_path):
         assert len(TrackSet.load(out / 'final' / f'{name}.npz')) >= 1
     again = AutoLabeler(cfg).run(str(tiny_root), str(out), resume=True)
     assert again.stages['detector'].run == 0 and again.stages['detector'].kept == 2
+
+
+def test_keep_proposals_outside_needs_the_same_tracks():
+    from ctrl_plugin.apis.autolabel.refine import keep_proposals_outside
+    from ctrl_plugin.structures import Track
+
+    def track(tid, label, x):
+        return Track(tid, label, np.array([0, 1]), np.array([[x, 0, 0, 4, 2, 1.5, 0]] * 2),
+                     np.array([0.9, 0.8]))
+    refined = TrackSet('s', [track('a', 0, 1.0), track('b', 1, 2.0)], 3)
+    props = TrackSet('s', [track('b', 1, 5.0), track('a', 0, 6.0)], 3)
+    out = keep_proposals_outside(refined, props, {0}, where='x.npz')
+    assert [(t.track_id, t.boxes_world[0, 0]) for t in out] == [('a', 1.0), ('b', 5.0)]
+    assert keep_proposals_outside(refined, props, {0, 1, 2}).tracks == refined.tracks
+    with pytest.raises(ValueError, match='x.npz: the refined tracks'):
+        keep_proposals_outside(refined, TrackSet('s', [track('a', 0, 1.0)], 3), {0},
+                               where='x.npz')
+    with pytest.raises(ValueError, match="x.npz: track 'b' has label 1"):
+        keep_proposals_outside(refined, TrackSet('s', [track('a', 0, 1.0),
+                                                       track('b', 2, 1.0)], 3), {0},
+                               where='x.npz')

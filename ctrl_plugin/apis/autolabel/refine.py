@@ -1,13 +1,15 @@
 """The refine stage of auto-labelling: the refiner checkpoint over the track databases of many
 sequences in mmengine's test loop (all ranks; the loop shards them), refined TrackSets (world
 frame) written by :class:`~ctrl_plugin.evaluation.TrackRefineMetric`, each with its key file.
+With ``refiner.classes`` set, the tracks of the other classes are then put back as they were
+in the proposals (:func:`keep_proposals_outside`).
 """
 import json
 import os
 import time
-from typing import Dict, List
+from typing import AbstractSet, Dict, List
 
-from ...structures import TrackSet
+from ...structures import DEFAULT_CLASSES, TrackSet
 from ...utils.io import atomic_write
 from .layout import RunLayout
 from .records import StageSummary, counts_of, recorded_counts, up_to_date, write_key
@@ -16,6 +18,26 @@ from .records import StageSummary, counts_of, recorded_counts, up_to_date, write
 def refined_path(settings, layout: RunLayout, name: str) -> str:
     """The refined TrackSet of ``name`` (the proposals when no refiner is configured)."""
     return layout.stage_file('refined' if settings.refiner is not None else 'proposals', name)
+
+
+def keep_proposals_outside(refined: TrackSet, proposals: TrackSet, labels: AbstractSet[int],
+                           where: str = '') -> TrackSet:
+    """``refined`` with every track whose label is not in ``labels`` replaced by the track of
+    the same ``track_id`` in ``proposals`` (world-frame boxes, scores and sources as the
+    refiner's input had them). The two must hold the same track ids with the same labels (the
+    refiner keeps both); otherwise a ValueError names ``where``."""
+    by_id = {t.track_id: t for t in proposals.tracks}
+    ref_ids = [t.track_id for t in refined.tracks]
+    if set(ref_ids) != set(by_id) or len(ref_ids) != len(by_id):
+        raise ValueError(f'{where}: the refined tracks ({len(ref_ids)}) are not the proposals\' '
+                         f'({len(by_id)}): the refiner must keep every track id')
+    tracks = []
+    for t in refined.tracks:
+        if by_id[t.track_id].label != t.label:
+            raise ValueError(f'{where}: track {t.track_id!r} has label {t.label} refined and '
+                             f'{by_id[t.track_id].label} in the proposals')
+        tracks.append(t if t.label in labels else by_id[t.track_id])
+    return TrackSet(refined.sequence_name, tracks, refined.num_frames, dict(refined.metainfo))
 
 
 def refine(settings, seq_root: str, layout: RunLayout, names: List[str],
@@ -54,9 +76,17 @@ def refine(settings, seq_root: str, layout: RunLayout, names: List[str],
         run_test_loop(cfg, ref.checkpoint)
         summ.seconds = time.perf_counter() - start
         if rank == 0:
+            labels = None if ref.classes is None else {
+                DEFAULT_CLASSES.index(c) for c in ref.classes}
             for n in pending:
                 path = refined_path(settings, layout, n)
-                write_key(path, keys[n]['refine'], counts_of(TrackSet.load(path)))
+                refined = TrackSet.load(path)
+                if labels is not None:
+                    refined = keep_proposals_outside(
+                        refined, TrackSet.load(layout.stage_file('proposals', n)), labels,
+                        where=path)
+                    refined.save(path)
+                write_key(path, keys[n]['refine'], counts_of(refined))
         summ.run = len(pending)
     for n in names:
         counts = recorded_counts(refined_path(settings, layout, n))

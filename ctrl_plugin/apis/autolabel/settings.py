@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Optional, Tuple
 
+from ...structures import DEFAULT_CLASSES
 from .sources import DetectorSource, build_detector_source
 
 KNOWN_KEYS = ('detector', 'tracker', 'proposals', 'track_data', 'refiner', 'postprocess',
@@ -52,17 +53,25 @@ class RefinerSettings:
         checkpoint: its checkpoint (to load, or to write when training with ``train_root``).
         tta: Track TTA on.
         cfg_options: overrides of the refiner config.
+        classes: class names whose tracks take the refiner's boxes; the tracks of every other
+            class keep their proposals (for a class where val says the refiner loses to its
+            input). None: every class.
     """
 
     config: str
     checkpoint: str
     tta: bool = False
     cfg_options: dict = field(default_factory=dict)
+    classes: Optional[Tuple[str, ...]] = None
 
     def to_dict(self) -> dict:
-        """The fields (JSON-able)."""
-        return dict(config=self.config, checkpoint=self.checkpoint, tta=self.tta,
-                    cfg_options=dict(self.cfg_options))
+        """The fields (JSON-able; ``classes`` only when set, so that the keys of runs
+        without it stay what they were)."""
+        out = dict(config=self.config, checkpoint=self.checkpoint, tta=self.tta,
+                   cfg_options=dict(self.cfg_options))
+        if self.classes is not None:
+            out['classes'] = list(self.classes)
+        return out
 
 
 @dataclass(frozen=True)
@@ -119,7 +128,7 @@ class AutoLabelSettings:
 
 
 def _refiner(ref) -> Optional[RefinerSettings]:
-    ref = _only('refiner', ref, ('config', 'checkpoint', 'tta', 'cfg_options'))
+    ref = _only('refiner', ref, ('config', 'checkpoint', 'tta', 'cfg_options', 'classes'))
     if not ref.get('config'):
         return None
     if not os.path.isfile(ref['config']):
@@ -128,6 +137,13 @@ def _refiner(ref) -> Optional[RefinerSettings]:
     if not ref.get('checkpoint'):
         raise ValueError('refiner.checkpoint: required (the file to load, or to write when '
                          'training with train_root)')
+    classes = ref.get('classes')
+    if classes is not None:
+        if isinstance(classes, str) or not len(classes) or any(
+                c not in DEFAULT_CLASSES for c in classes):
+            raise ValueError(f'refiner.classes: {classes!r} must be a non-empty list of class '
+                             f'names out of {list(DEFAULT_CLASSES)} (or None: every class)')
+        classes = tuple(classes)
     return RefinerSettings(config=ref['config'], checkpoint=ref['checkpoint'],
                            tta=bool(ref.get('tta', False)),
-                           cfg_options=dict(ref.get('cfg_options') or {}))
+                           cfg_options=dict(ref.get('cfg_options') or {}), classes=classes)

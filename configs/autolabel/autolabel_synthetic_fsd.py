@@ -27,8 +27,8 @@ refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
 # autolabel_synthetic.py (the base's list, configs/_base_/autolabel.py, turns TCO back on).
 # Then pedestrians and cyclists point the way their tracks travel over a second: the earlier
 # sweep shows FSD which way a walking pedestrian or a cyclist goes over 0.2 s, a track over
-# many frames, and a standing pedestrian's front no frame shows. Cars keep the refiner's
-# headings, which point the right way far more often (val chose these classes, first for the
+# many frames, and a standing pedestrian's front no frame shows. Cars keep their headings
+# (their proposals'), which point the right way far more often (val chose these classes, first for the
 # 1-frame FSD and again for this one: docs/results.md, "Headings from motion" and "The chain
 # from the 2-frame model"; the cyclist step changes nothing there, and costs nothing).
 # Pedestrians with turn_axis: a moving box lying across its travel is turned a quarter with

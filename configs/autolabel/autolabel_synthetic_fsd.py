@@ -28,9 +28,10 @@ refiner = dict(config='configs/synthetic/ctrl_refiner_synthetic.py',
 # Then pedestrians and cyclists point the way their tracks travel over a second: the earlier
 # sweep shows FSD which way a walking pedestrian or a cyclist goes over 0.2 s, a track over
 # many frames, and a standing pedestrian's front no frame shows. Cars keep their headings
-# (their proposals'), which point the right way far more often (val chose these classes, first for the
-# 1-frame FSD and again for this one: docs/results.md, "Headings from motion" and "The chain
-# from the 2-frame model"; the cyclist step changes nothing there, and costs nothing).
+# (their proposals'), which point the right way far more often (val chose these classes,
+# first for the 1-frame FSD and again for this one: docs/results.md, "Headings from motion"
+# and "The chain from the 2-frame model"; the cyclist step changes nothing there, and costs
+# nothing).
 # Pedestrians with turn_axis: a moving box lying across its travel is turned a quarter with
 # length and width swapped (same footprint): FSD cannot tell a near-square pedestrian box's
 # axis either. Cyclists without: their boxes are long, so one across its travel has a wrong

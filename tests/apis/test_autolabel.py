@@ -124,6 +124,12 @@ def test_autolabel_writes_labels_exports_and_report(tiny_root, smoke_checkpoint,
             changed += t.label == 0 and not np.array_equal(t.boxes_world,
                                                            props[t.track_id].boxes_world)
     assert kept and changed
+    # the report and the labels' provenance say which classes were refined
+    report = (out / 'report.md').read_text()
+    assert 'for Car (every other class: its proposals)' in report
+    assert 'for Car only (every other class keeps its proposals)' in report
+    assert read_sequence(out / 'labels' / names[0]).metainfo['provenance']['refiner'][
+        'classes'] == ['Car']
 
 
 def test_killed_run_resumes_to_the_same_result(tiny_root, smoke_checkpoint, tmp_path):

@@ -78,6 +78,13 @@ def build_provenance(settings, file_keys: Callable[..., str]) -> dict:
     return json.loads(json.dumps(out, default=str))  # plain JSON types only
 
 
+def _refined_classes(ref: Optional[dict]) -> str:
+    """`` for …`` naming the refined classes when the refiner is limited to some."""
+    if not ref or not ref.get('classes'):
+        return ''
+    return f" for {', '.join(ref['classes'])} (every other class: its proposals)"
+
+
 def headline(prov: dict) -> str:
     """One line for the report: detector, refiner, version (and the GT warning)."""
     det = prov['detector']
@@ -87,5 +94,6 @@ def headline(prov: dict) -> str:
     made = prov['made_by']
     text = (f"Made by {made['package']} {made['version']}"
             f"{' @ ' + made['git_commit'][:12] if made.get('git_commit') else ''}; detector "
-            f"{what}; refiner {'none' if ref is None else ref['config']}.")
+            f"{what}; refiner {'none' if ref is None else ref['config']}"
+            f"{_refined_classes(ref)}.")
     return (f'**Warning: {FROM_GT}.** ' + text) if det.get('simulated_from_gt') else text

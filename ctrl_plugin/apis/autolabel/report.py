@@ -187,7 +187,9 @@ def write_report(labeler, seqs: List[Sequence], layout: RunLayout, result) -> st
                     f'Detector: {s.detector.to_dict()}; tracker: {s.tracker}; proposals: '
                     f'{s.proposals.to_dict()}; refiner: '
                     + ('none (labels from the proposals)' if ref is None else
-                       f'{ref.config} @ {ref.checkpoint}, TTA {ref.tta}')
+                       f'{ref.config} @ {ref.checkpoint}, TTA {ref.tta}'
+                       + (f', for {", ".join(ref.classes)} only (every other class keeps '
+                          'its proposals)' if ref.classes else ''))
                     + f'; post-processing: {[d["type"] for d in s.postprocess] or "none"}.'),
               ('h2', 'Stages'), ('table',) + _stage_table(result)]
     if result.errors:

@@ -31,8 +31,7 @@ PROJECT_KEYS = frozenset((
     'models', 'fsd_checkpoint', 'score_fusion',
     # datasets, pipelines, geometry
     'backend_args', 'batch_size', 'bev_cells', 'class_names', 'data_range', 'data_root',
-    'dataset_type', 'feature_columns', 'frame_dropout', 'frame_interval', 'key_frame_only',
-    'load_dim',
+    'dataset_type', 'feature_columns', 'frame_dropout', 'frame_interval', 'load_dim',
     'low_observed_keep', 'max_points_per_track', 'meta_keys', 'metainfo',
     'min_train_observed', 'neighbour_offsets', 'point_channels', 'point_cloud_range',
     'point_columns', 'repeat_factors', 'tanh_dims', 'test_pipeline', 'train_manifest',
